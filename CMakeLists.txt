@@ -1,0 +1,55 @@
+cmake_minimum_required(VERSION 3.25)
+project(dilatancy VERSION 0.1.0 LANGUAGES C CXX)  # C: FindHDF5 probes with a C compile
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(DILATANCY_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
+option(DILATANCY_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(DILATANCY_BUILD_TESTS "Build the GoogleTest suites" ON)
+
+# Warnings and sanitizers apply to every target of this project through one interface target.
+add_library(dilatancy_warnings INTERFACE)
+target_compile_options(dilatancy_warnings INTERFACE -Wall -Wextra -Wpedantic
+  $<$<BOOL:${DILATANCY_WERROR}>:-Werror>)
+if(DILATANCY_SANITIZE)
+  target_compile_options(dilatancy_warnings INTERFACE -fsanitize=address,undefined
+    -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  target_link_options(dilatancy_warnings INTERFACE -fsanitize=address,undefined)
+endif()
+# sqrt must not set errno in the hot loops, or it cannot be inlined/vectorised.
+target_compile_options(dilatancy_warnings INTERFACE -fno-math-errno)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Boost 1.74 REQUIRED)
+find_package(SUNDIALS REQUIRED)
+find_package(NLopt REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C CXX)
+find_package(tomlplusplus REQUIRED)
+
+# Provenance: version and git hash, regenerated when HEAD moves.
+execute_process(COMMAND git describe --always --dirty --abbrev=12
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} OUTPUT_VARIABLE DILATANCY_GIT_HASH
+  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT DILATANCY_GIT_HASH)
+  set(DILATANCY_GIT_HASH "unknown")
+endif()
+if(EXISTS ${PROJECT_SOURCE_DIR}/.git/logs/HEAD)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/.git/logs/HEAD)
+endif()
+set(DILATANCY_PYTHON "/usr/bin/python3" CACHE FILEPATH
+  "Python with Debian's matplotlib, h5py and numpy, used to draw pictures")
+
+add_subdirectory(engine)
+add_subdirectory(reduced-model)
+add_subdirectory(fitting)
+
+if(DILATANCY_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,31 @@
+# engine/: the full disk simulation, and the small core every tool shares
+# (errors, configuration fields, command line, JSON, HDF5, TOML, provenance).
+
+configure_file(src/build_info.hpp.in
+  ${CMAKE_CURRENT_BINARY_DIR}/generated/dilatancy/core/build_info.hpp @ONLY)
+
+add_library(dilatancy_core STATIC
+  src/fields.cpp
+  src/command_line.cpp
+  src/json_writer.cpp
+  src/toml_document.cpp
+  src/h5_file.cpp
+  src/atomic_output.cpp
+  src/plot.cpp)
+add_library(dilatancy::core ALIAS dilatancy_core)
+target_include_directories(dilatancy_core PUBLIC
+  ${CMAKE_CURRENT_SOURCE_DIR}/include
+  ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_include_directories(dilatancy_core SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
+target_link_libraries(dilatancy_core
+  PUBLIC dilatancy_warnings
+  PRIVATE tomlplusplus::tomlplusplus ${HDF5_C_LIBRARIES})
+
+# The engine library (namespace dilatancy::engine). Issue 3 fills it in.
+add_library(dilatancy_engine STATIC src/engine_info.cpp)
+add_library(dilatancy::engine ALIAS dilatancy_engine)
+target_include_directories(dilatancy_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(dilatancy_engine PUBLIC dilatancy::core Boost::headers Eigen3::Eigen)
+
+add_executable(dilatancy-sim apps/dilatancy_sim.cpp)
+target_link_libraries(dilatancy-sim PRIVATE dilatancy::engine)

@@ -1,0 +1,25 @@
+// dilatancy-sim: the full disk simulation. Until the engine lands it says so and exits 2
+// for any command, rather than pretending to run.
+#include <iostream>
+#include <string_view>
+
+#include "dilatancy/core/build_info.hpp"
+#include "dilatancy/core/error.hpp"
+#include "dilatancy/engine/engine_info.hpp"
+
+int main(int argc, char** argv) {
+  using namespace dilatancy;
+  const std::string_view command = argc > 1 ? argv[1] : "--help";
+  if (command == "--version") {
+    std::cout << "dilatancy-sim " << core::build_info::version << " (" << core::build_info::git_hash
+              << ")\n";
+    return core::kOk;
+  }
+  if (command == "--help" || command == "-h") {
+    std::cout << "usage: dilatancy-sim run SCENE.toml --out RUN.h5   (not available yet)\n"
+              << "note: " << engine::capability_summary() << "\n";
+    return core::kOk;
+  }
+  std::cerr << "dilatancy-sim: '" << command << "': " << engine::capability_summary() << "\n";
+  return core::kBadInput;
+}

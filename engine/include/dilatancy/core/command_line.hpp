@@ -1,0 +1,41 @@
+#pragma once
+/// Command-line arguments of the form `--name value`, `--name=value` and `--switch`.
+/// Flags are consumed as the tool asks for them; whatever is left is an error naming it,
+/// with the nearest known flag as a suggestion.
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "dilatancy/core/fields.hpp"
+
+namespace dilatancy::core {
+
+class CommandLine {
+ public:
+  CommandLine(int argc, const char* const* argv, int first);
+
+  /// A boolean switch (`--json`); true when present.
+  bool take_switch(std::string_view name);
+  /// The value of `--name value` or `--name=value`; ConfigError when the value is missing.
+  std::optional<std::string> take_option(std::string_view name);
+  /// Every remaining argument that does not start with "--", in order.
+  std::vector<std::string> take_positionals();
+  /// Assigns `--key value` for each described field (underscores may be written as dashes).
+  void apply(const FieldList& fields);
+  /// ConfigError for any argument not consumed, suggesting the nearest of `known`.
+  void require_all_consumed(const std::vector<std::string>& known) const;
+
+ private:
+  struct Arg {
+    std::string text;
+    bool used = false;
+  };
+  std::optional<std::string> find_option(std::string_view name);
+  std::vector<Arg> args_;
+};
+
+/// Flag spelling of a key: "U_min" → "--U-min". Both spellings are accepted.
+std::string flag_for_key(std::string_view key);
+
+}  // namespace dilatancy::core

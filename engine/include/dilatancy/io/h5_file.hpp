@@ -1,0 +1,104 @@
+#pragma once
+/// RAII over the HDF5 C API (STYLE P7): every hid_t is owned by exactly one Handle, so no
+/// early return or exception can leak one. Only what the tools need: groups, fixed-size
+/// datasets of doubles/integers with `unit` and `description` attributes, and scalar or
+/// string attributes. Errors become IoError naming the file and the object.
+#include <cstdint>
+#include <filesystem>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "dilatancy/core/fields.hpp"
+
+namespace dilatancy::io {
+
+/// Owns one HDF5 identifier and closes it with the matching H5?close.
+class Handle {
+ public:
+  using hid = std::int64_t;
+  using Closer = int (*)(hid);
+  Handle() = default;
+  Handle(hid id, Closer close) noexcept : id_(id), close_(close) {}
+  Handle(Handle&& o) noexcept : id_(o.id_), close_(o.close_) { o.id_ = -1; }
+  Handle& operator=(Handle&& o) noexcept;
+  Handle(const Handle&) = delete;
+  Handle& operator=(const Handle&) = delete;
+  ~Handle();
+  [[nodiscard]] hid get() const noexcept { return id_; }
+  [[nodiscard]] bool valid() const noexcept { return id_ >= 0; }
+
+ private:
+  hid id_ = -1;
+  Closer close_ = nullptr;
+};
+
+/// A dataset's meaning, stored as attributes next to its values.
+struct DatasetInfo {
+  std::string_view unit;         // e.g. "sigma1", "sqrt(sigma1/g)", "1" for dimensionless
+  std::string_view description;  // one sentence: what the number is
+};
+
+class H5Group;
+
+/// An open HDF5 file. create() truncates; open_read() refuses a missing or non-HDF5 file.
+class H5File {
+ public:
+  static H5File create(const std::filesystem::path& path);
+  static H5File open_read(const std::filesystem::path& path);
+
+  [[nodiscard]] H5Group root() const;
+  [[nodiscard]] const std::filesystem::path& path() const noexcept { return path_; }
+  /// Flushes and closes; errors surface here rather than in a destructor.
+  void close();
+
+ private:
+  H5File(std::filesystem::path path, Handle h) : path_(std::move(path)), file_(std::move(h)) {}
+  std::filesystem::path path_;
+  Handle file_;
+};
+
+class H5Group {
+ public:
+  H5Group(Handle h, std::string name, std::filesystem::path file)
+      : group_(std::move(h)), name_(std::move(name)), file_(std::move(file)) {}
+
+  [[nodiscard]] H5Group create_group(std::string_view name) const;
+  [[nodiscard]] H5Group open_group(std::string_view name) const;
+  [[nodiscard]] bool has(std::string_view name) const;
+
+  /// Writes a row-major dataset of shape `dims` (empty dims = 1-D of values.size()).
+  void write(std::string_view name, std::span<const double> values, const DatasetInfo& info,
+             std::vector<std::uint64_t> dims = {}) const;
+  void write(std::string_view name, std::span<const std::uint8_t> values,
+             const DatasetInfo& info, std::vector<std::uint64_t> dims = {}) const;
+
+  [[nodiscard]] std::vector<double> read_doubles(std::string_view name) const;
+  [[nodiscard]] std::vector<std::uint64_t> dims(std::string_view name) const;
+
+  void attribute(std::string_view name, double value) const;
+  void attribute(std::string_view name, std::int64_t value) const;
+  void attribute(std::string_view name, std::string_view value) const;
+  [[nodiscard]] double read_double_attribute(std::string_view name) const;
+  [[nodiscard]] std::string read_string_attribute(std::string_view name) const;
+
+  /// Every described field as an attribute named after its key.
+  void attributes(const core::FieldList& fields) const;
+
+  [[nodiscard]] const std::string& name() const noexcept { return name_; }
+
+ private:
+  [[noreturn]] void fail(std::string_view what, std::string_view object) const;
+  Handle group_;
+  std::string name_;
+  std::filesystem::path file_;
+};
+
+/// Attributes every output file carries at its root: tool, version, git hash, command line,
+/// schema name. `schema` is e.g. "dilatancy.phase_diagram/1"; readers accept later minor
+/// versions and ignore datasets they do not know.
+void write_provenance(const H5Group& root, std::string_view tool, std::string_view schema,
+                      std::string_view command_line);
+
+}  // namespace dilatancy::io

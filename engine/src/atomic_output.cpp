@@ -1,0 +1,33 @@
+#include "dilatancy/io/atomic_output.hpp"
+
+#include "dilatancy/core/error.hpp"
+
+namespace dilatancy::io {
+
+AtomicOutput::AtomicOutput(std::filesystem::path final_path)
+    : final_(std::move(final_path)), temporary_(final_.string() + ".partial") {
+  std::error_code ec;
+  if (final_.has_parent_path() && !std::filesystem::is_directory(final_.parent_path(), ec))
+    throw core::IoError(final_.string() + ": folder " + final_.parent_path().string() +
+                        " does not exist");
+  // A stale complete-looking file from an earlier run must not survive a failed rerun.
+  std::filesystem::remove(final_, ec);
+  std::filesystem::remove(temporary_, ec);
+}
+
+AtomicOutput::~AtomicOutput() {
+  if (!committed_) {
+    std::error_code ec;
+    std::filesystem::remove(temporary_, ec);
+  }
+}
+
+void AtomicOutput::commit() {
+  std::error_code ec;
+  std::filesystem::rename(temporary_, final_, ec);
+  if (ec) throw core::IoError(final_.string() + ": cannot move the finished file into place: " +
+                              ec.message());
+  committed_ = true;
+}
+
+}  // namespace dilatancy::io
