@@ -21,8 +21,9 @@ target_link_libraries(dilatancy_core
   PUBLIC dilatancy_warnings
   PRIVATE tomlplusplus::tomlplusplus ${HDF5_C_LIBRARIES})
 
-# The engine library (namespace dilatancy::engine). Issue 3 fills it in.
-add_library(dilatancy_engine STATIC src/engine_info.cpp)
+# The engine library (namespace dilatancy::engine): every .cpp under src/engine/.
+file(GLOB_RECURSE engine_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/engine/*.cpp)
+add_library(dilatancy_engine STATIC ${engine_sources})
 add_library(dilatancy::engine ALIAS dilatancy_engine)
 target_include_directories(dilatancy_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dilatancy_engine PUBLIC dilatancy::core Boost::headers Eigen3::Eigen)
