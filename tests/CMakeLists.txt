@@ -19,10 +19,14 @@ dilatancy_test_suite(core_unit_tests unit ${core_tests})
 file(GLOB reduced_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/reduced/*.cpp)
 set(DILATANCY_TEST_LIBS dilatancy::reduced Eigen3::Eigen)
 dilatancy_test_suite(reduced_unit_tests unit ${reduced_tests})
+# The bit-for-bit test compares the library with the tool's --json output.
+target_compile_definitions(reduced_unit_tests PRIVATE
+  DILATANCY_MODEL_TOOL="$<TARGET_FILE:dilatancy-model>")
+add_dependencies(reduced_unit_tests dilatancy-model)
 
 # End-to-end checks of the command-line tools (bad input, JSON, files written).
 add_test(NAME cli.model_end_to_end
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/model_cli_test.sh $<TARGET_FILE:dilatancy-model>
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/model_cli_test.sh $<TARGET_FILE:dilatancy-model>
           ${CMAKE_CURRENT_BINARY_DIR}/cli_work)
 set_tests_properties(cli.model_end_to_end PROPERTIES LABELS unit)
 

@@ -6,7 +6,8 @@
 namespace dilatancy::reduced::oracle {
 
 /// Cardano's formula with complex principal branches (the paper's Eq. 15 generalised to all
-/// three cube roots); roots whose imaginary part is below `imag_tol`·|root| are kept as real.
+/// three cube roots); roots whose imaginary part is below `imag_tol` times the largest root's
+/// magnitude are kept as real.
 [[nodiscard]] CubicRoots cardano_roots(double p, double q, double imag_tol = 1e-7);
 
 /// Eigenvalues of the companion matrix (Eigen), real ones kept as above.
