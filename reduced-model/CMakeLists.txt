@@ -12,3 +12,7 @@ target_link_libraries(dilatancy_reduced PUBLIC dilatancy::core PRIVATE Eigen3::E
 
 add_executable(dilatancy-model apps/dilatancy_model.cpp)
 target_link_libraries(dilatancy-model PRIVATE dilatancy::reduced)
+
+# `cmake --build --preset release --target bench-model`: the time of the default 200x200
+# phase diagram with local exponents (target: under 50 ms on one core).
+add_custom_target(bench-model COMMAND dilatancy-model bench USES_TERMINAL)

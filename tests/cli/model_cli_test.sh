@@ -107,5 +107,12 @@ check "bench JSON parses" /usr/bin/python3 -c "import json; d=json.load(open('ou
 check "phase script by hand" /usr/bin/python3 "$(dirname "$0")/../../reduced-model/plots/phase_diagram.py" small.h5 again.png
 check "by-hand PNG" test -s again.png
 
+# The shipped example configurations run, and the flipped sign reaches the model.
+examples="$(dirname "$0")/../../examples/00_reduced_model"
+expect_ok "example paper.toml" point --config "$examples/paper.toml" --json
+check "paper example is the default" /usr/bin/python3 -c "import json; d=json.load(open('out.txt')); assert abs(d['delta_plus']-57.39670956884062)<1e-12"
+expect_ok "example flipped_c2.toml" point --config "$examples/flipped_c2.toml" --json
+check "flipped example flips c2" grep -q '"c2":-1.942' out.txt
+
 echo "model CLI: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]
