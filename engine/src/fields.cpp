@@ -63,14 +63,34 @@ void check_bound(const FieldRef& field, double value, std::string_view where) {
 }
 
 void assign_from_text(const FieldRef& field, std::string_view text, std::string_view where) {
+  auto parse_checked_double = [&](std::string_view t) {
+    double v = 0;
+    if (!parse_double(t, v)) reject(field, t, where, field.bound.allowed);
+    check_bound(field, v, where);
+    return v;
+  };
   std::visit(
       [&](auto* target) {
         using T = std::remove_pointer_t<decltype(target)>;
         if constexpr (std::is_same_v<T, double>) {
-          double v = 0;
-          if (!parse_double(text, v)) reject(field, text, where, field.bound.allowed);
-          check_bound(field, v, where);
-          *target = v;
+          *target = parse_checked_double(text);
+        } else if constexpr (std::is_same_v<T, std::optional<double>>) {
+          *target = parse_checked_double(text);
+        } else if constexpr (std::is_same_v<T, std::vector<double>>) {
+          std::string_view list = text;
+          if (!list.empty() && list.front() == '[') list.remove_prefix(1);
+          if (!list.empty() && list.back() == ']') list.remove_suffix(1);
+          std::vector<double> values;
+          while (!list.empty()) {
+            const auto comma = list.find(',');
+            std::string_view item = list.substr(0, comma);
+            while (!item.empty() && item.front() == ' ') item.remove_prefix(1);
+            while (!item.empty() && item.back() == ' ') item.remove_suffix(1);
+            values.push_back(parse_checked_double(item));
+            if (comma == std::string_view::npos) break;
+            list.remove_prefix(comma + 1);
+          }
+          *target = std::move(values);
         } else if constexpr (std::is_same_v<T, std::int64_t>) {
           std::int64_t v = 0;
           const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
@@ -94,9 +114,23 @@ std::string field_value_text(const FieldRef& field) {
       [](auto* target) -> std::string {
         using T = std::remove_pointer_t<decltype(target)>;
         if constexpr (std::is_same_v<T, double>) return format_double(*target);
-        else if constexpr (std::is_same_v<T, std::int64_t>) return std::to_string(*target);
+        else if constexpr (std::is_same_v<T, std::optional<double>>)
+          return *target ? format_double(**target) : std::string();
+        else if constexpr (std::is_same_v<T, std::vector<double>>) {
+          std::string out = "[";
+          for (std::size_t i = 0; i < target->size(); ++i)
+            out += (i ? ", " : "") + format_double((*target)[i]);
+          return out + "]";
+        } else if constexpr (std::is_same_v<T, std::int64_t>) return std::to_string(*target);
         else if constexpr (std::is_same_v<T, bool>) return *target ? "true" : "false";
-        else return *target;
+        else {
+          std::string quoted = "\"";
+          for (const char c : *target) {
+            if (c == '"' || c == '\\') quoted += '\\';
+            quoted += c;
+          }
+          return quoted + "\"";
+        }
       },
       field.target);
 }

@@ -202,6 +202,18 @@ void H5Group::attribute(std::string_view name, double value) const {
   if (!ok) fail("cannot write attribute", name);
 }
 
+void H5Group::attribute(std::string_view name, std::span<const double> values) const {
+  const std::string n(name);
+  const hsize_t count = values.size();
+  Handle space(count == 0 ? H5Screate(H5S_NULL) : H5Screate_simple(1, &count, nullptr), H5Sclose);
+  if (H5Aexists(group_.get(), n.c_str()) > 0) H5Adelete(group_.get(), n.c_str());
+  Handle attr(H5Acreate2(group_.get(), n.c_str(), H5T_IEEE_F64LE, space.get(), H5P_DEFAULT,
+                         H5P_DEFAULT),
+              H5Aclose);
+  if (!attr.valid() || (count > 0 && H5Awrite(attr.get(), H5T_NATIVE_DOUBLE, values.data()) < 0))
+    fail("cannot write attribute", name);
+}
+
 void H5Group::attribute(std::string_view name, std::int64_t value) const {
   bool ok = false;
   scalar_attribute(group_.get(), std::string(name), value, H5T_NATIVE_INT64, H5T_STD_I64LE, ok);
@@ -244,6 +256,9 @@ void H5Group::attributes(const core::FieldList& fields) const {
         [&](auto* target) {
           using T = std::remove_pointer_t<decltype(target)>;
           if constexpr (std::is_same_v<T, double>) attribute(f.key, *target);
+          else if constexpr (std::is_same_v<T, std::optional<double>>) {
+            if (*target) attribute(f.key, **target);  // an unset optional is simply absent
+          } else if constexpr (std::is_same_v<T, std::vector<double>>) attribute(f.key, std::span<const double>(*target));
           else if constexpr (std::is_same_v<T, std::int64_t>) attribute(f.key, *target);
           else if constexpr (std::is_same_v<T, bool>) attribute(f.key, std::int64_t{*target});
           else attribute(f.key, std::string_view(*target));

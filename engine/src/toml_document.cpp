@@ -80,12 +80,22 @@ void TomlDocument::read(std::string_view table, const core::FieldList& fields) {
             throw core::ConfigError(where + " = " + node_text(*v) + " (" + type_name(*v) +
                                     "): expected " + std::string(expected));
           };
-          if constexpr (std::is_same_v<T, double>) {
-            if (!v->is_number()) wrong_type(field.bound.allowed);
-            const double x = v->is_integer() ? static_cast<double>(*v->value<std::int64_t>())
-                                             : *v->value<double>();
-            core::check_bound(field, x, where);
-            *target = x;
+          auto number = [&](const toml::node& n, const std::string& at) {
+            if (!n.is_number()) wrong_type(field.bound.allowed);
+            const double x = n.is_integer() ? static_cast<double>(*n.value<std::int64_t>())
+                                            : *n.value<double>();
+            core::check_bound(field, x, at);
+            return x;
+          };
+          if constexpr (std::is_same_v<T, double> || std::is_same_v<T, std::optional<double>>) {
+            *target = number(*v, where);
+          } else if constexpr (std::is_same_v<T, std::vector<double>>) {
+            const toml::array* array = v->as_array();
+            if (array == nullptr) wrong_type("an array of numbers");
+            std::vector<double> values;
+            for (std::size_t i = 0; i < array->size(); ++i)
+              values.push_back(number(*array->get(i), where + " [element " + std::to_string(i) + "]"));
+            *target = std::move(values);
           } else if constexpr (std::is_same_v<T, std::int64_t>) {
             if (!v->is_integer()) wrong_type(field.bound.allowed);
             const auto x = *v->value<std::int64_t>();

@@ -146,7 +146,9 @@ void json_parameters(core::JsonWriter& j, Settings& s, bool with_grid) {
   for (const auto& f : core::fields_of(s.model)) j.field(f.key, *std::get<double*>(f.target));
   if (with_grid)
     for (const auto& f : core::fields_of(s.grid))
-      std::visit([&](auto* t) { j.key(f.key).value(*t); }, f.target);
+      j.field(f.key, std::holds_alternative<double*>(f.target)
+                         ? *std::get<double*>(f.target)
+                         : static_cast<double>(*std::get<std::int64_t*>(f.target)));
   j.end_object();
 }
 

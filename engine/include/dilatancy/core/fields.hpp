@@ -2,6 +2,7 @@
 /// Type-erased view of a described configuration (see parameter.hpp), so that the TOML reader,
 /// the command-line parser and the HDF5 attribute writer are ordinary functions, not templates.
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <variant>
@@ -11,9 +12,13 @@
 
 namespace dilatancy::core {
 
+/// A described member. Optional doubles are parameters that may be left out (e.g. one of three
+/// ways to give the damping); vectors are short explicit lists (e.g. grain positions).
 struct FieldRef {
   std::string_view key;
-  std::variant<double*, std::int64_t*, bool*, std::string*> target;
+  std::variant<double*, std::int64_t*, bool*, std::string*, std::optional<double>*,
+               std::vector<double>*>
+      target;
   std::string_view description;
   Bound bound;
 };
@@ -33,12 +38,13 @@ FieldList fields_of(Cfg& cfg) {
 
 /// Parses `text` as the field's type and checks its bound; `where` names the source for the
 /// message ("--C1", "model.C1 in run.toml"). Throws ConfigError naming key, value, allowed.
+/// A vector is written "[1, 2.5, 3]" or "1,2.5,3".
 void assign_from_text(const FieldRef& field, std::string_view text, std::string_view where);
 
 /// Checks a numeric value against the field's bound, throwing ConfigError on failure.
 void check_bound(const FieldRef& field, double value, std::string_view where);
 
-/// The current value as text (shortest round-trip for doubles).
+/// The current value as TOML text (shortest round-trip for doubles; an unset optional is "").
 std::string field_value_text(const FieldRef& field);
 
 /// The field's key closest to `misspelt` among `fields` (empty when nothing is close).

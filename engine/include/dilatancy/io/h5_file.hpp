@@ -79,6 +79,7 @@ class H5Group {
 
   void attribute(std::string_view name, double value) const;
   void attribute(std::string_view name, std::int64_t value) const;
+  void attribute(std::string_view name, std::span<const double> values) const;
   void attribute(std::string_view name, std::string_view value) const;
   [[nodiscard]] double read_double_attribute(std::string_view name) const;
   [[nodiscard]] std::string read_string_attribute(std::string_view name) const;
