@@ -1,0 +1,87 @@
+#pragma once
+/// A half Verlet list with a skin (each pair once), built from the cell list, plus the
+/// grain–wall-disk candidates of the bottom row and of the piston row.
+///
+/// Built at positions q⁰ (piston at X⁰, Y⁰) it holds every pair with r⁰ < R_i + R_j + skin.
+/// Valid while every contact (r < R_i + R_j) is among those pairs, which holds as long as
+///   grain pairs:  |Δr_i| + |Δr_j| ≤ skin      ⇐  max_i |Δr_i| ≤ skin/2
+///   bottom pairs: |Δr_i| ≤ skin               ⇐  the same
+///   top pairs:    |Δr_i| + |Δr_piston| ≤ skin ⇐  max_i |Δr_i| + |(ΔX, ΔY)| ≤ skin
+/// (Δ: motion since the build; Δx by minimum image, so wrapping q between builds is harmless).
+/// is_stale tests exactly these two bounds. The force loop recomputes r from current positions
+/// and keeps the pairs with ξ > 0; listed pairs that are apart simply give no force.
+///
+/// Storage is flat (NeighborPairs: two uint32 arrays per class) and every buffer is reused, so
+/// after the first builds a rebuild allocates only if the number of pairs grows past its
+/// largest so far.
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "dilatancy/neighbor/cell_list.hpp"
+#include "dilatancy/neighbor/pairs.hpp"
+#include "dilatancy/scene/box.hpp"
+#include "dilatancy/scene/walls.hpp"
+#include "dilatancy/state/state.hpp"
+
+namespace dilatancy::neighbor {
+
+/// q may hold more than the grains (the engine keeps the piston's X, Y after the two grain
+/// blocks): only the first grains.size() entries of each block are grains.
+class VerletList {
+ public:
+  /// skin [σ1]: the extra reach beyond contact; finite, ≥ 0 (ConfigError "neighbor.skin").
+  explicit VerletList(double skin);
+
+  /// Rebuilds all three lists at q, with the piston row at x offset X = piston_x_offset
+  /// (its disk w at (top.x[w] + X, Y), any real X) and height Y = piston_y.
+  /// Throws core::ConfigError when sizes disagree, a radius is not > 0, the skin is bad, or
+  /// box.Lx < 2 × the largest contact distance (then a pair could touch through two images,
+  /// and a minimum-image list cannot hold both); core::NumericalError for a non-finite
+  /// position or piston coordinate.
+  void rebuild(const state::Coords& q, const state::Grains& grains, const scene::Box& box,
+               const scene::WallRow& bottom, const scene::WallRow& top, double piston_x_offset,
+               double piston_y);
+
+  /// True when the lists may miss a contact: max_i |Δr_i| > skin/2, or max_i |Δr_i| plus the
+  /// piston's displacement > skin (see the header comment); also before the first build, when
+  /// the grain count changed, or when any displacement is NaN.
+  [[nodiscard]] bool is_stale(const state::Coords& q, double piston_x_offset, double piston_y) const noexcept;
+
+  /// grains: each unordered pair once, in cell order (first repeats in runs; either index may
+  /// be the larger); bottom, top: (grain, wall disk), grouped by grain.
+  [[nodiscard]] const NeighborPairs& pairs() const noexcept { return pairs_; }
+  [[nodiscard]] const PairIndices& grain_pairs() const noexcept { return pairs_.grains; }
+  [[nodiscard]] const PairIndices& bottom_pairs() const noexcept { return pairs_.bottom; }
+  [[nodiscard]] const PairIndices& top_pairs() const noexcept { return pairs_.top; }
+
+  [[nodiscard]] double skin() const noexcept { return skin_; }  // [σ1]
+  [[nodiscard]] std::uint64_t rebuild_count() const noexcept { return rebuilds_; }
+  [[nodiscard]] const CellList& cells() const noexcept { return cells_; }
+
+ private:
+  /// A wall row's disks bucketed by x column (CSR), columns ≥ R_max + R_w,max + skin wide.
+  struct RowBuckets {
+    std::size_t columns = 1;
+    double width = 0.0;               // [σ1]
+    std::vector<std::uint32_t> start;  // column c holds disks[start[c] .. start[c+1])
+    std::vector<std::uint32_t> disks;
+    std::vector<std::uint32_t> column_of_disk;
+  };
+
+  void collect_wall_pairs(const state::Coords& q, const state::Grains& grains, const scene::WallRow& row,
+                          double x_offset, double y_row, double max_grain_radius, PairIndices& out);
+
+  double skin_;  // [σ1]
+  scene::Box box_{1.0};
+  CellList cells_;
+  RowBuckets buckets_;
+  NeighborPairs pairs_;
+  state::Coords q_built_;           // q⁰
+  std::size_t grain_count_built_ = 0;
+  double piston_x_built_ = 0.0;     // [σ1] X⁰
+  double piston_y_built_ = 0.0;     // [σ1] Y⁰
+  std::uint64_t rebuilds_ = 0;
+};
+
+}  // namespace dilatancy::neighbor

@@ -1,0 +1,159 @@
+#include "dilatancy/neighbor/verlet_list.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "dilatancy/core/error.hpp"
+#include "dilatancy/core/json_writer.hpp"
+
+namespace dilatancy::neighbor {
+
+namespace {
+
+// Same margin as the cell list: a disk binned one ulp across a column border must not hide it.
+constexpr double kColumnMargin = 1e-9;
+
+std::string num(double v) { return core::format_double(v); }
+
+double max_grain_radius(const state::Grains& grains) {
+  double r_max = 0.0;
+  for (std::size_t i = 0; i < grains.size(); ++i) {
+    const double r = grains.radius[i];
+    if (!(std::isfinite(r) && r > 0.0))
+      throw core::ConfigError("radius of grain " + std::to_string(i) + " = " + num(r) +
+                              ": expected a finite number > 0");
+    r_max = std::max(r_max, r);
+  }
+  return r_max;
+}
+
+void check_row(const scene::WallRow& row, const char* name) {
+  if (row.x.size() != row.radius.size())
+    throw core::ConfigError(std::string(name) + " wall row: " + std::to_string(row.x.size()) +
+                            " centres but " + std::to_string(row.radius.size()) + " radii");
+}
+
+}  // namespace
+
+VerletList::VerletList(double skin) : skin_(skin) {
+  if (!(std::isfinite(skin) && skin >= 0.0))
+    throw core::ConfigError("integrator.skin = " + num(skin) + ": expected a finite number >= 0");
+}
+
+void VerletList::rebuild(const state::Coords& q, const state::Grains& grains, const scene::Box& box,
+                         const scene::WallRow& bottom, const scene::WallRow& top, double piston_x_offset,
+                         double piston_y) {
+  const std::size_t n = grains.size();
+  if (q.size() < 2 * n)
+    throw core::ConfigError("positions hold " + std::to_string(q.size()) + " numbers: expected at "
+                            "least 2 × " + std::to_string(n) + " grains");
+  check_row(bottom, "bottom");
+  check_row(top, "top");
+  if (!(std::isfinite(piston_x_offset) && std::isfinite(piston_y)))
+    throw core::NumericalError("piston position (" + num(piston_x_offset) + ", " + num(piston_y) +
+                               ") is not finite at a neighbour-list rebuild");
+
+  const double r_max = max_grain_radius(grains);
+  const double r_wall = std::max(scene::max_radius(bottom), scene::max_radius(top));
+  const double contact_max = n == 0 ? 0.0 : std::max(2.0 * r_max, r_max + r_wall);  // [σ1]
+  if (!(box.Lx >= 2.0 * contact_max))
+    throw core::ConfigError("box.Lx = " + num(box.Lx) + ": expected >= " + num(2.0 * contact_max) +
+                            " (twice the largest contact distance, so no disk can touch two "
+                            "periodic images of another)");
+
+  box_ = box;
+  // n == 0 still gets a valid (empty) grid; the range only has to be positive.
+  cells_.rebuild(q, n, box, n == 0 ? 1.0 : 2.0 * r_max + skin_);
+
+  const auto p = state::components(q, n);
+  const auto& R = grains.radius;
+  const double skin = skin_;
+  PairIndices& out = pairs_.grains;
+  out.clear();
+  cells_.for_each_candidate_pair([&](std::uint32_t i, std::uint32_t j) {
+    if (within(box.dx(p.x[i], p.x[j]), p.y[i] - p.y[j], R[i] + R[j] + skin)) out.push_back(i, j);
+  });
+
+  collect_wall_pairs(q, grains, bottom, 0.0, 0.0, r_max, pairs_.bottom);
+  collect_wall_pairs(q, grains, top, piston_x_offset, piston_y, r_max, pairs_.top);
+
+  q_built_.assign(q.begin(), q.end());
+  grain_count_built_ = n;
+  piston_x_built_ = piston_x_offset;
+  piston_y_built_ = piston_y;
+  ++rebuilds_;
+}
+
+void VerletList::collect_wall_pairs(const state::Coords& q, const state::Grains& grains,
+                                    const scene::WallRow& row, double x_offset, double y_row,
+                                    double max_grain_radius, PairIndices& out) {
+  out.clear();
+  if (row.size() == 0 || grains.size() == 0) return;
+  const double r_wall = scene::max_radius(row);
+  RowBuckets& b = buckets_;
+  const double reach_max = (max_grain_radius + r_wall + skin_) * (1.0 + kColumnMargin);  // [σ1]
+  const double fit = std::floor(box_.Lx / reach_max);
+  b.columns = std::clamp<std::size_t>(fit >= 1.0 ? static_cast<std::size_t>(std::min(fit, 1e9)) : 1, 1,
+                                      row.size());
+  while (b.columns > 1 && box_.Lx / static_cast<double>(b.columns) < reach_max) --b.columns;
+  b.width = box_.Lx / static_cast<double>(b.columns);
+  const auto column_of = [&](double x) {
+    return std::min(b.columns - 1, static_cast<std::size_t>(box_.wrap(x) / b.width));
+  };
+
+  // Counting sort of the disks by column, as in the cell list.
+  b.start.assign(b.columns + 1, 0);
+  b.disks.resize(row.size());
+  b.column_of_disk.resize(row.size());
+  for (std::size_t w = 0; w < row.size(); ++w) {
+    b.column_of_disk[w] = static_cast<std::uint32_t>(column_of(row.x[w] + x_offset));
+    ++b.start[b.column_of_disk[w]];
+  }
+  for (std::size_t c = 1; c < b.columns; ++c) b.start[c] += b.start[c - 1];
+  for (std::size_t w = row.size(); w-- > 0;) b.disks[--b.start[b.column_of_disk[w]]] = static_cast<std::uint32_t>(w);
+  b.start[b.columns] = static_cast<std::uint32_t>(row.size());
+
+  const std::size_t n = grains.size();
+  const auto p = state::components(q, n);
+  const auto& R = grains.radius;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double dy = p.y[i] - y_row;  // [σ1]
+    if (!(std::abs(dy) < R[i] + r_wall + skin_)) continue;  // most grains: far from this wall
+    const std::size_t c = column_of(p.x[i]);
+    std::size_t cols[3] = {c, 0, 0};
+    std::size_t n_cols = 1;
+    if (b.columns >= 2) cols[n_cols++] = (c + 1) % b.columns;
+    if (b.columns >= 3) cols[n_cols++] = (c + b.columns - 1) % b.columns;
+    for (std::size_t k = 0; k < n_cols; ++k) {
+      for (std::uint32_t s = b.start[cols[k]]; s < b.start[cols[k] + 1]; ++s) {
+        const std::uint32_t w = b.disks[s];
+        if (within(box_.dx(p.x[i], row.x[w] + x_offset), dy, R[i] + row.radius[w] + skin_))
+          out.push_back(static_cast<std::uint32_t>(i), w);
+      }
+    }
+  }
+}
+
+bool VerletList::is_stale(const state::Coords& q, double piston_x_offset, double piston_y) const noexcept {
+  if (rebuilds_ == 0 || q.size() != q_built_.size()) return true;
+  const double piston_moved =
+      std::hypot(box_.dx(piston_x_offset, piston_x_built_), piston_y - piston_y_built_);  // [σ1]
+  const double limit = std::min(0.5 * skin_, skin_ - piston_moved);                        // [σ1]
+  if (!(limit >= 0.0)) return true;
+  const double limit2 = limit * limit;
+  const std::size_t n = grain_count_built_;
+  const auto now = state::components(q, n);
+  const auto then = state::components(q_built_, n);
+  bool moved_far = false;
+  // Written without an early exit: the loop is one pass over 2N doubles and stays branch-light;
+  // !(d² <= limit²) also catches NaN.
+  for (std::size_t i = 0; i < n; ++i) {
+    const double dx = box_.dx(now.x[i], then.x[i]);
+    const double dy = now.y[i] - then.y[i];
+    moved_far |= !(dx * dx + dy * dy <= limit2);
+  }
+  return moved_far;
+}
+
+}  // namespace dilatancy::neighbor
