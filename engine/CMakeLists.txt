@@ -11,6 +11,8 @@ add_library(dilatancy_core STATIC
   src/toml_document.cpp
   src/h5_file.cpp
   src/atomic_output.cpp
+  src/run_file.cpp
+  src/checkpoint.cpp
   src/plot.cpp)
 add_library(dilatancy::core ALIAS dilatancy_core)
 target_include_directories(dilatancy_core PUBLIC

@@ -9,7 +9,7 @@ function(dilatancy_test_suite name label)
   target_link_libraries(${name} PRIVATE GTest::gtest GTest::gtest_main ${DILATANCY_TEST_LIBS})
   target_compile_definitions(${name} PRIVATE
     DILATANCY_TEST_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(${name} TEST_PREFIX "${name}." PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
 endfunction()
 
 file(GLOB core_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/core/*.cpp)

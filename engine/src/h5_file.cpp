@@ -2,6 +2,8 @@
 
 #include <hdf5.h>
 
+#include <algorithm>
+#include <array>
 #include <numeric>
 
 #include "dilatancy/core/build_info.hpp"
@@ -54,6 +56,19 @@ H5File H5File::open_read(const std::filesystem::path& path) {
     throw core::ConfigError(path.string() + ": not an HDF5 file");
   const hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   if (id < 0) throw core::ConfigError(path.string() + ": cannot open HDF5 file (truncated?)");
+  return H5File(path, owned(id, H5Fclose));
+}
+
+H5File H5File::open_read_write(const std::filesystem::path& path) {
+  silence_hdf5_once();
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw core::ConfigError(path.string() + ": no such file");
+  if (H5Fis_hdf5(path.c_str()) <= 0)
+    throw core::ConfigError(path.string() + ": not an HDF5 file");
+  const hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  if (id < 0)
+    throw core::ConfigError(path.string() + ": cannot open HDF5 file for writing (truncated?)");
   return H5File(path, owned(id, H5Fclose));
 }
 
@@ -274,6 +289,239 @@ void write_provenance(const H5Group& root, std::string_view tool, std::string_vi
   root.attribute("dilatancy_version", core::build_info::version);
   root.attribute("git_hash", core::build_info::git_hash);
   root.attribute("command_line", command_line);
+}
+
+void H5Group::write(std::string_view name, std::span<const std::int64_t> values,
+                    const DatasetInfo& info, std::vector<std::uint64_t> dims) const {
+  const std::string n(name);
+  bool ok = false;
+  write_dataset(group_.get(), n, values, H5T_NATIVE_INT64, H5T_STD_I64LE, std::move(dims), ok);
+  if (ok) describe_dataset(group_.get(), n, info, ok);
+  if (!ok) fail("cannot write dataset (disk full?)", name);
+}
+
+namespace {
+
+/// Reads a whole dataset converted to `mem_type`; false on any HDF5 failure.
+template <class T>
+bool read_all(hid_t group, const std::string& name, hid_t mem_type, std::uint64_t count,
+              std::vector<T>& out) {
+  out.assign(count, T{});
+  Handle set(H5Dopen2(group, name.c_str(), H5P_DEFAULT), H5Dclose);
+  return set.valid() &&
+         H5Dread(set.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) >= 0;
+}
+
+std::uint64_t element_count(const std::vector<std::uint64_t>& shape) {
+  return std::accumulate(shape.begin(), shape.end(), std::uint64_t{1}, std::multiplies<>());
+}
+
+/// Extends an extendible dataset by values.size() / row elements and writes them at the end.
+bool append_to(hid_t group, const std::string& name, const void* data, std::size_t count,
+               hid_t mem_type, std::string& why) {
+  Handle set(H5Dopen2(group, name.c_str(), H5P_DEFAULT), H5Dclose);
+  if (!set.valid()) return why = "cannot open dataset", false;
+  Handle space(H5Dget_space(set.get()), H5Sclose);
+  const int rank = H5Sget_simple_extent_ndims(space.get());
+  if (rank < 1) return why = "cannot read the shape of dataset", false;
+  std::vector<hsize_t> shape(static_cast<std::size_t>(rank));
+  H5Sget_simple_extent_dims(space.get(), shape.data(), nullptr);
+  hsize_t row = 1;
+  for (std::size_t i = 1; i < shape.size(); ++i) row *= shape[i];
+  if (row == 0 || count % row != 0) return why = "row size does not divide the values of", false;
+  if (count == 0) return true;
+  std::vector<hsize_t> start(shape.size(), 0), extent = shape, block = shape;
+  start[0] = shape[0];
+  block[0] = count / row;
+  extent[0] = shape[0] + block[0];
+  if (H5Dset_extent(set.get(), extent.data()) < 0) return why = "cannot extend dataset", false;
+  Handle file_space(H5Dget_space(set.get()), H5Sclose);
+  Handle mem_space(H5Screate_simple(rank, block.data(), nullptr), H5Sclose);
+  if (H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, block.data(),
+                          nullptr) < 0 ||
+      H5Dwrite(set.get(), mem_type, mem_space.get(), file_space.get(), H5P_DEFAULT, data) < 0)
+    return why = "cannot append to dataset (disk full?)", false;
+  return true;
+}
+
+}  // namespace
+
+std::vector<std::int64_t> H5Group::read_int64s(std::string_view name) const {
+  std::vector<std::int64_t> values;
+  if (!read_all(group_.get(), std::string(name), H5T_NATIVE_INT64, element_count(dims(name)),
+                values))
+    fail("cannot read dataset", name);
+  return values;
+}
+
+std::vector<std::uint8_t> H5Group::read_bytes(std::string_view name) const {
+  std::vector<std::uint8_t> values;
+  if (!read_all(group_.get(), std::string(name), H5T_NATIVE_UINT8, element_count(dims(name)),
+                values))
+    fail("cannot read dataset", name);
+  return values;
+}
+
+void H5Group::create_extendible(std::string_view name, ElementType type,
+                                std::vector<std::uint64_t> row_dims, std::uint64_t chunk_rows,
+                                const DatasetInfo& info) const {
+  const std::string n(name);
+  std::vector<hsize_t> shape{0}, max_shape{H5S_UNLIMITED}, chunk{std::max<hsize_t>(chunk_rows, 1)};
+  for (const auto d : row_dims) {
+    shape.push_back(d);
+    max_shape.push_back(d);
+    chunk.push_back(std::max<hsize_t>(d, 1));
+  }
+  const int rank = static_cast<int>(shape.size());
+  Handle space(H5Screate_simple(rank, shape.data(), max_shape.data()), H5Sclose);
+  Handle props(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+  // Shuffle groups the bytes of neighbouring samples, which deflate then compresses well.
+  const bool props_ok = H5Pset_chunk(props.get(), rank, chunk.data()) >= 0 &&
+                        H5Pset_shuffle(props.get()) >= 0 && H5Pset_deflate(props.get(), 4) >= 0;
+  const hid_t file_type = type == ElementType::f64 ? H5T_IEEE_F64LE : H5T_STD_I64LE;
+  Handle set(props_ok ? H5Dcreate2(group_.get(), n.c_str(), file_type, space.get(), H5P_DEFAULT,
+                                   props.get(), H5P_DEFAULT)
+                      : -1,
+             H5Dclose);
+  bool ok = set.valid();
+  set = Handle();
+  if (ok) describe_dataset(group_.get(), n, info, ok);
+  if (!ok) fail("cannot create extendible dataset", name);
+}
+
+void H5Group::append_rows(std::string_view name, std::span<const double> values) const {
+  std::string why;
+  if (!append_to(group_.get(), std::string(name), values.data(), values.size(),
+                 H5T_NATIVE_DOUBLE, why))
+    fail(why, name);
+}
+
+void H5Group::append_rows(std::string_view name, std::span<const std::int64_t> values) const {
+  std::string why;
+  if (!append_to(group_.get(), std::string(name), values.data(), values.size(),
+                 H5T_NATIVE_INT64, why))
+    fail(why, name);
+}
+
+void H5Group::resize_rows(std::string_view name, std::uint64_t rows) const {
+  const std::string n(name);
+  Handle set(H5Dopen2(group_.get(), n.c_str(), H5P_DEFAULT), H5Dclose);
+  if (!set.valid()) fail("cannot open dataset", name);
+  Handle space(H5Dget_space(set.get()), H5Sclose);
+  const int rank = H5Sget_simple_extent_ndims(space.get());
+  if (rank < 1) fail("cannot read the shape of dataset", name);
+  std::vector<hsize_t> shape(static_cast<std::size_t>(rank));
+  H5Sget_simple_extent_dims(space.get(), shape.data(), nullptr);
+  shape[0] = rows;
+  if (H5Dset_extent(set.get(), shape.data()) < 0) fail("cannot resize dataset", name);
+}
+
+std::vector<std::string> H5Group::filters(std::string_view name) const {
+  const std::string n(name);
+  Handle set(H5Dopen2(group_.get(), n.c_str(), H5P_DEFAULT), H5Dclose);
+  if (!set.valid()) fail("cannot open dataset", name);
+  Handle props(H5Dget_create_plist(set.get()), H5Pclose);
+  const int count = H5Pget_nfilters(props.get());
+  std::vector<std::string> out;
+  for (int i = 0; i < count; ++i) {
+    unsigned flags = 0, config = 0;
+    std::size_t n_values = 0;
+    std::array<char, 64> filter_name{};
+    if (H5Pget_filter2(props.get(), static_cast<unsigned>(i), &flags, &n_values, nullptr,
+                       filter_name.size(), filter_name.data(), &config) < 0)
+      fail("cannot read the filters of dataset", name);
+    out.emplace_back(filter_name.data());
+  }
+  return out;
+}
+
+void H5Group::remove(std::string_view name) const {
+  const std::string n(name);
+  if (H5Ldelete(group_.get(), n.c_str(), H5P_DEFAULT) < 0) fail("cannot remove", name);
+}
+
+std::vector<std::string> H5Group::member_names() const {
+  H5G_info_t info{};
+  if (H5Gget_info(group_.get(), &info) < 0) fail("cannot list group", "");
+  std::vector<std::string> out;
+  for (hsize_t i = 0; i < info.nlinks; ++i) {
+    // Index lookups instead of H5Literate: no C callback, so nothing can throw across one.
+    const ssize_t size = H5Lget_name_by_idx(group_.get(), ".", H5_INDEX_NAME, H5_ITER_INC, i,
+                                            nullptr, 0, H5P_DEFAULT);
+    if (size < 0) fail("cannot list group", "");
+    std::string member(static_cast<std::size_t>(size) + 1, '\0');
+    H5Lget_name_by_idx(group_.get(), ".", H5_INDEX_NAME, H5_ITER_INC, i, member.data(),
+                       member.size(), H5P_DEFAULT);
+    member.resize(static_cast<std::size_t>(size));
+    out.push_back(std::move(member));
+  }
+  return out;
+}
+
+void H5Group::attribute(std::string_view name, std::span<const std::int64_t> values) const {
+  const std::string n(name);
+  const hsize_t count = values.size();
+  Handle space(H5Screate_simple(1, &count, nullptr), H5Sclose);
+  if (H5Aexists(group_.get(), n.c_str()) > 0) H5Adelete(group_.get(), n.c_str());
+  Handle attr(H5Acreate2(group_.get(), n.c_str(), H5T_STD_I64LE, space.get(), H5P_DEFAULT,
+                         H5P_DEFAULT),
+              H5Aclose);
+  if (!attr.valid() || H5Awrite(attr.get(), H5T_NATIVE_INT64, values.data()) < 0)
+    fail("cannot write attribute", name);
+}
+
+void H5Group::attribute(std::string_view name, std::span<const std::string> values) const {
+  const std::string n(name);
+  std::size_t width = 1;
+  for (const auto& v : values) width = std::max(width, v.size());
+  // One fixed-width, null-padded block: HDF5 stores an array of fixed strings contiguously.
+  std::string block(width * values.size(), '\0');
+  for (std::size_t i = 0; i < values.size(); ++i) values[i].copy(block.data() + i * width, width);
+  Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
+  H5Tset_size(type.get(), width);
+  H5Tset_strpad(type.get(), H5T_STR_NULLPAD);
+  H5Tset_cset(type.get(), H5T_CSET_UTF8);
+  const hsize_t count = values.size();
+  Handle space(H5Screate_simple(1, &count, nullptr), H5Sclose);
+  if (H5Aexists(group_.get(), n.c_str()) > 0) H5Adelete(group_.get(), n.c_str());
+  Handle attr(H5Acreate2(group_.get(), n.c_str(), type.get(), space.get(), H5P_DEFAULT,
+                         H5P_DEFAULT),
+              H5Aclose);
+  if (!attr.valid() || H5Awrite(attr.get(), type.get(), block.data()) < 0)
+    fail("cannot write attribute", name);
+}
+
+bool H5Group::has_attribute(std::string_view name) const {
+  const std::string n(name);
+  return H5Aexists(group_.get(), n.c_str()) > 0;
+}
+
+std::vector<std::string> H5Group::attribute_names() const {
+  H5O_info_t info{};
+  if (H5Oget_info2(group_.get(), &info, H5O_INFO_NUM_ATTRS) < 0) fail("cannot list attributes", "");
+  std::vector<std::string> out;
+  for (hsize_t i = 0; i < info.num_attrs; ++i) {
+    const ssize_t size = H5Aget_name_by_idx(group_.get(), ".", H5_INDEX_NAME, H5_ITER_INC, i,
+                                            nullptr, 0, H5P_DEFAULT);
+    if (size < 0) fail("cannot list attributes", "");
+    std::string attr(static_cast<std::size_t>(size) + 1, '\0');
+    H5Aget_name_by_idx(group_.get(), ".", H5_INDEX_NAME, H5_ITER_INC, i, attr.data(),
+                       attr.size(), H5P_DEFAULT);
+    attr.resize(static_cast<std::size_t>(size));
+    out.push_back(std::move(attr));
+  }
+  return out;
+}
+
+std::int64_t H5Group::read_int64_attribute(std::string_view name) const {
+  const std::string n(name);
+  Handle attr(H5Aopen(group_.get(), n.c_str(), H5P_DEFAULT), H5Aclose);
+  std::int64_t v = 0;
+  if (!attr.valid()) throw core::ConfigError(file_.string() + ": missing attribute '" + n + "'");
+  Handle type(H5Aget_type(attr.get()), H5Tclose);
+  if (H5Tget_class(type.get()) != H5T_INTEGER || H5Aread(attr.get(), H5T_NATIVE_INT64, &v) < 0)
+    throw core::ConfigError(file_.string() + ": attribute '" + n + "' is not an integer");
+  return v;
 }
 
 }  // namespace dilatancy::io

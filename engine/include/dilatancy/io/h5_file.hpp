@@ -42,11 +42,17 @@ struct DatasetInfo {
 
 class H5Group;
 
+/// Element type of an extendible dataset (stored little-endian IEEE / two's complement).
+enum class ElementType { f64, i64 };
+
 /// An open HDF5 file. create() truncates; open_read() refuses a missing or non-HDF5 file.
 class H5File {
  public:
   static H5File create(const std::filesystem::path& path);
   static H5File open_read(const std::filesystem::path& path);
+  /// Opens an existing HDF5 file for appending; refuses a missing, non-HDF5 or damaged file
+  /// with ConfigError naming it.
+  static H5File open_read_write(const std::filesystem::path& path);
 
   [[nodiscard]] H5Group root() const;
   [[nodiscard]] const std::filesystem::path& path() const noexcept { return path_; }
@@ -74,14 +80,44 @@ class H5Group {
   void write(std::string_view name, std::span<const std::uint8_t> values,
              const DatasetInfo& info, std::vector<std::uint64_t> dims = {}) const;
 
+  void write(std::string_view name, std::span<const std::int64_t> values,
+             const DatasetInfo& info, std::vector<std::uint64_t> dims = {}) const;
+
   [[nodiscard]] std::vector<double> read_doubles(std::string_view name) const;
+  [[nodiscard]] std::vector<std::int64_t> read_int64s(std::string_view name) const;
+  [[nodiscard]] std::vector<std::uint8_t> read_bytes(std::string_view name) const;
   [[nodiscard]] std::vector<std::uint64_t> dims(std::string_view name) const;
+
+  /// Creates an empty dataset of shape [0, row_dims...] that grows along its first dimension,
+  /// chunked by `chunk_rows` rows and shuffle+deflate compressed (lossless: bits survive).
+  void create_extendible(std::string_view name, ElementType type,
+                         std::vector<std::uint64_t> row_dims, std::uint64_t chunk_rows,
+                         const DatasetInfo& info) const;
+  /// Appends whole rows (values.size() a multiple of the row size) to an extendible dataset.
+  void append_rows(std::string_view name, std::span<const double> values) const;
+  void append_rows(std::string_view name, std::span<const std::int64_t> values) const;
+  /// Sets the number of rows; shrinking discards the rows past `rows`.
+  void resize_rows(std::string_view name, std::uint64_t rows) const;
+  /// Names of the filters in a dataset's pipeline, e.g. {"shuffle", "deflate"}.
+  [[nodiscard]] std::vector<std::string> filters(std::string_view name) const;
+  /// Removes a link (dataset or group) from this group; the space is not reclaimed.
+  void remove(std::string_view name) const;
+  /// The names of this group's members (datasets and groups), in name order.
+  [[nodiscard]] std::vector<std::string> member_names() const;
 
   void attribute(std::string_view name, double value) const;
   void attribute(std::string_view name, std::int64_t value) const;
   void attribute(std::string_view name, std::span<const double> values) const;
   void attribute(std::string_view name, std::string_view value) const;
+  /// 1-D attributes, e.g. H5MD's version = [1, 1] and box boundary = ["periodic", "none"].
+  void attribute(std::string_view name, std::span<const std::int64_t> values) const;
+  void attribute(std::string_view name, std::span<const std::string> values) const;
+  [[nodiscard]] bool has_attribute(std::string_view name) const;
+  /// The names of this group's attributes, in name order.
+  [[nodiscard]] std::vector<std::string> attribute_names() const;
   [[nodiscard]] double read_double_attribute(std::string_view name) const;
+  /// Exact for every int64 (read_double_attribute would round past 2^53).
+  [[nodiscard]] std::int64_t read_int64_attribute(std::string_view name) const;
   [[nodiscard]] std::string read_string_attribute(std::string_view name) const;
 
   /// Every described field as an attribute named after its key.
