@@ -1,0 +1,176 @@
+#pragma once
+/// Velocity Verlet with the half-step velocity in the force (SPEC §6, STYLE P4): an odeint
+/// stepper, a sibling of boost::numeric::odeint::velocity_verlet.
+///
+/// One step of ẍ = A(q, v, t):
+///   v_half = v + ½ a dt
+///   q      = q + v_half dt
+///   a      = A(q, v_half, t + dt)
+///   v      = v_half + ½ a dt
+/// odeint's velocity_verlet instead evaluates A(q(t+dt), v(t)), so a velocity-dependent force
+/// (the contact dashpot) lags by a whole dt. Here it lags by dt/2: for forces that do not depend
+/// on v the two schemes are the same second-order method; with linear damping this one is the
+/// leapfrog whose explicit stability limit is ω Δt < 2(sqrt(1+ζ²) − ζ) (SPEC §6,
+/// pair_class.hpp: critical_time_step).
+///
+/// Usage is the same as velocity_verlet's: the system is a callable sys(q, v, a, t) passed with
+/// std::ref (odeint takes it by value), the state a std::pair of references to q and v, laid out
+/// [x_0..x_{n-1} | y_0..y_{n-1}] (STYLE P3). The acceleration is stored between steps; call
+/// reset() whenever the force field changes outside the stepper (STYLE P4).
+#include <type_traits>
+#include <utility>
+
+#include <boost/numeric/odeint/algebra/algebra_dispatcher.hpp>
+#include <boost/numeric/odeint/algebra/operations_dispatcher.hpp>
+#include <boost/numeric/odeint/stepper/base/algebra_stepper_base.hpp>
+#include <boost/numeric/odeint/stepper/stepper_categories.hpp>
+#include <boost/numeric/odeint/util/bind.hpp>
+#include <boost/numeric/odeint/util/copy.hpp>
+#include <boost/numeric/odeint/util/resizer.hpp>
+#include <boost/numeric/odeint/util/state_wrapper.hpp>
+#include <boost/numeric/odeint/util/unwrap_reference.hpp>
+
+namespace dilatancy::dynamics {
+
+namespace odeint = boost::numeric::odeint;
+
+/// Template parameters as odeint's velocity_verlet (Coor, Velocity, Value, Acceleration, Time,
+/// TimeSq, Algebra, Operations, Resizer), so the two are interchangeable in integrate_const.
+template <class Coor, class Velocity = Coor, class Value = double, class Acceleration = Coor,
+          class Time = Value, class TimeSq = Time,
+          class Algebra = typename odeint::algebra_dispatcher<Coor>::algebra_type,
+          class Operations = typename odeint::operations_dispatcher<Coor>::operations_type,
+          class Resizer = odeint::initially_resizer>
+class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> {
+ public:
+  using algebra_stepper_base_type = odeint::algebra_stepper_base<Algebra, Operations>;
+  using algebra_type = typename algebra_stepper_base_type::algebra_type;
+  using operations_type = typename algebra_stepper_base_type::operations_type;
+
+  using coor_type = Coor;
+  using velocity_type = Velocity;
+  using acceleration_type = Acceleration;
+  using state_type = std::pair<coor_type, velocity_type>;
+  using deriv_type = std::pair<velocity_type, acceleration_type>;
+  using wrapped_acceleration_type = odeint::state_wrapper<acceleration_type>;
+  using value_type = Value;
+  using time_type = Time;
+  using time_square_type = TimeSq;
+  using resizer_type = Resizer;
+  using stepper_category = odeint::stepper_tag;
+  using order_type = unsigned short;
+
+  /// 2 for forces independent of v (then this is velocity Verlet exactly). With a
+  /// velocity-dependent force the dt/2 lag leaves an O(dt) term, half velocity_verlet's.
+  static constexpr order_type order_value = 2;
+
+  explicit HalfStepVerlet(const algebra_type& algebra = algebra_type())
+      : algebra_stepper_base_type(algebra) {}
+
+  [[nodiscard]] order_type order() const noexcept { return order_value; }
+
+  /// One step in place: x = std::pair<coor&, velocity&> (or a pair of values).
+  template <class System, class StateInOut>
+  void do_step(System system, StateInOut& x, time_type t, time_type dt) {
+    do_step_in_place(system, x, t, dt);
+  }
+
+  /// The same, for a temporary pair of references, as integrate_const passes it.
+  template <class System, class StateInOut>
+  void do_step(System system, const StateInOut& x, time_type t, time_type dt) {
+    do_step_in_place(system, x, t, dt);
+  }
+
+  /// One step out of place: ain is A at (qin, ·) from the previous step; aout receives A at
+  /// (qout, v_half). The outputs may alias the inputs (each operation is element-wise, and ain
+  /// is last read before aout is written).
+  template <class System, class CoorIn, class VelocityIn, class AccelerationIn, class CoorOut,
+            class VelocityOut, class AccelerationOut>
+  void do_step(System system, const CoorIn& qin, const VelocityIn& vin, const AccelerationIn& ain,
+               CoorOut& qout, VelocityOut& vout, AccelerationOut& aout, time_type t,
+               time_type dt) {
+    const value_type one = static_cast<value_type>(1.0);
+    const value_type one_half = static_cast<value_type>(0.5);
+    auto& algebra = algebra_stepper_base_type::m_algebra;
+    using Sum2 = typename operations_type::template scale_sum2<value_type, time_type>;
+
+    algebra.for_each3(vout, vin, ain, Sum2(one, one_half * dt));  // v_half
+    algebra.for_each3(qout, qin, vout, Sum2(one, dt));            // q(t + dt)
+    typename odeint::unwrap_reference<System>::type& sys = system;
+    sys(qout, std::as_const(vout), aout, t + dt);  // A(q(t+dt), v_half)
+    algebra.for_each3(vout, vout, aout, Sum2(one, one_half * dt));
+  }
+
+  template <class StateIn>
+  void adjust_size(const StateIn& x) {
+    if (resize_impl(x)) first_call_ = true;
+  }
+
+  /// Forget the stored acceleration: the next do_step evaluates it afresh.
+  void reset() noexcept { first_call_ = true; }
+
+  /// Take `ain` as the acceleration of the state the next do_step starts from.
+  template <class AccelerationIn>
+  void initialize(const AccelerationIn& ain) {
+    resizer_.adjust_size(ain, odeint::detail::bind(
+                                  &HalfStepVerlet::template resize_impl<AccelerationIn>,
+                                  odeint::detail::ref(*this), odeint::detail::_1));
+    odeint::copy(ain, a_.m_v);
+    first_call_ = false;
+  }
+
+  /// Evaluate the acceleration sys(qin, vin, a, t) of the state the next do_step starts from.
+  template <class System, class CoorIn, class VelocityIn>
+  void initialize(System system, const CoorIn& qin, const VelocityIn& vin, time_type t) {
+    resizer_.adjust_size(qin, odeint::detail::bind(&HalfStepVerlet::template resize_impl<CoorIn>,
+                                                   odeint::detail::ref(*this),
+                                                   odeint::detail::_1));
+    initialize_acc(system, qin, vin, t);
+  }
+
+  [[nodiscard]] bool is_initialized() const noexcept { return !first_call_; }
+
+ private:
+  template <class System, class CoorIn, class VelocityIn>
+  void initialize_acc(System system, const CoorIn& qin, const VelocityIn& vin, time_type t) {
+    typename odeint::unwrap_reference<System>::type& sys = system;
+    sys(qin, vin, a_.m_v, t);
+    first_call_ = false;
+  }
+
+  template <class System, class StateInOut>
+  void do_step_in_place(System system, StateInOut& x, time_type t, time_type dt) {
+    using state_in_type = typename odeint::unwrap_reference<StateInOut>::type;
+    using coor_in_type =
+        typename odeint::unwrap_reference<typename state_in_type::first_type>::type;
+    using velocity_in_type =
+        typename odeint::unwrap_reference<typename state_in_type::second_type>::type;
+    using xyz_type = std::remove_reference_t<coor_in_type>;
+
+    state_in_type& state = x;
+    coor_in_type& q = state.first;
+    velocity_in_type& v = state.second;
+
+    const bool resized = resizer_.adjust_size(
+        q, odeint::detail::bind(&HalfStepVerlet::template resize_impl<xyz_type>,
+                                odeint::detail::ref(*this), odeint::detail::_1));
+    if (resized || first_call_) {
+      initialize_acc(system, q, v, t);
+    }
+    // One acceleration buffer is enough: a(t) is last read to form v_half, before a(t+dt) is
+    // written (velocity_verlet keeps two because it needs both for its velocity update).
+    do_step(system, q, v, a_.m_v, q, v, a_.m_v, t, dt);
+  }
+
+  template <class StateIn>
+  bool resize_impl(const StateIn& x) {
+    return odeint::adjust_size_by_resizeability(
+        a_, x, typename odeint::is_resizeable<acceleration_type>::type());
+  }
+
+  resizer_type resizer_;
+  bool first_call_ = true;
+  wrapped_acceleration_type a_;
+};
+
+}  // namespace dilatancy::dynamics
