@@ -136,10 +136,20 @@ void VerletList::collect_wall_pairs(const state::Coords& q, const state::Grains&
 }
 
 bool VerletList::is_stale(const state::Coords& q, double piston_x_offset, double piston_y) const noexcept {
+  return stale_at(q, nullptr, 0.0, piston_x_offset, piston_y, 0.0);
+}
+
+bool VerletList::is_stale_for_next_step(const state::Coords& q, const state::Coords& v, double dt,
+                                        double piston_x_next, double piston_y_next) const noexcept {
+  return stale_at(q, &v, dt, piston_x_next, piston_y_next, kLookaheadMargin * skin_);
+}
+
+bool VerletList::stale_at(const state::Coords& q, const state::Coords* v, double dt,
+                          double piston_x_offset, double piston_y, double margin) const noexcept {
   if (rebuilds_ == 0 || q.size() != q_built_.size()) return true;
   const double piston_moved =
       std::hypot(box_.dx(piston_x_offset, piston_x_built_), piston_y - piston_y_built_);  // [σ1]
-  const double limit = std::min(0.5 * skin_, skin_ - piston_moved);                        // [σ1]
+  const double limit = std::min(0.5 * skin_, skin_ - piston_moved) - margin;               // [σ1]
   if (!(limit >= 0.0)) return true;
   const double limit2 = limit * limit;
   const std::size_t n = grain_count_built_;
@@ -148,10 +158,19 @@ bool VerletList::is_stale(const state::Coords& q, double piston_x_offset, double
   bool moved_far = false;
   // Written without an early exit: the loop is one pass over 2N doubles and stays branch-light;
   // !(d² <= limit²) also catches NaN.
-  for (std::size_t i = 0; i < n; ++i) {
-    const double dx = box_.dx(now.x[i], then.x[i]);
-    const double dy = now.y[i] - then.y[i];
-    moved_far |= !(dx * dx + dy * dy <= limit2);
+  if (v == nullptr) {
+    for (std::size_t i = 0; i < n; ++i) {
+      const double dx = box_.dx(now.x[i], then.x[i]);
+      const double dy = now.y[i] - then.y[i];
+      moved_far |= !(dx * dx + dy * dy <= limit2);
+    }
+  } else {
+    const auto vel = state::components(*v, n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double dx = box_.dx(now.x[i] + vel.x[i] * dt, then.x[i]);
+      const double dy = now.y[i] + vel.y[i] * dt - then.y[i];
+      moved_far |= !(dx * dx + dy * dy <= limit2);
+    }
   }
   return moved_far;
 }

@@ -50,6 +50,16 @@ class VerletList {
 
   /// grains: each unordered pair once, in cell order (first repeats in runs; either index may
   /// be the larger); bottom, top: (grain, wall disk), grouped by grain.
+  /// The test a time stepper needs: a velocity-Verlet step moves the grains before it
+  /// evaluates the forces, so the lists must hold at the next positions, q + v dt to first
+  /// order (the piston's next X, Y given by the caller). The second-order part ½ a dt² is
+  /// covered by shrinking the bounds by kLookaheadMargin·skin (1% of a 0.3 skin is 3e-3 σ1,
+  /// against ½ a dt² ≈ 1e-5 σ1 for a = 2e3 at dt = 1e-4).
+  [[nodiscard]] bool is_stale_for_next_step(const state::Coords& q, const state::Coords& v,
+                                            double dt, double piston_x_next,
+                                            double piston_y_next) const noexcept;
+  static constexpr double kLookaheadMargin = 0.01;
+
   [[nodiscard]] const NeighborPairs& pairs() const noexcept { return pairs_; }
   [[nodiscard]] const PairIndices& grain_pairs() const noexcept { return pairs_.grains; }
   [[nodiscard]] const PairIndices& bottom_pairs() const noexcept { return pairs_.bottom; }
@@ -57,6 +67,11 @@ class VerletList {
 
   [[nodiscard]] double skin() const noexcept { return skin_; }  // [σ1]
   [[nodiscard]] std::uint64_t rebuild_count() const noexcept { return rebuilds_; }
+  /// Where the lists were last built: rebuilding from these gives the same lists, pair order
+  /// included, which a resumed run needs to stay bitwise identical.
+  [[nodiscard]] const state::Coords& built_positions() const noexcept { return q_built_; }
+  [[nodiscard]] double built_piston_x() const noexcept { return piston_x_built_; }
+  [[nodiscard]] double built_piston_y() const noexcept { return piston_y_built_; }
   [[nodiscard]] const CellList& cells() const noexcept { return cells_; }
 
  private:
@@ -72,6 +87,8 @@ class VerletList {
   void collect_wall_pairs(const state::Coords& q, const state::Grains& grains, const scene::WallRow& row,
                           double x_offset, double y_row, double max_grain_radius, PairIndices& out);
 
+  [[nodiscard]] bool stale_at(const state::Coords& q, const state::Coords* v, double dt,
+                              double piston_x_offset, double piston_y, double margin) const noexcept;
   double skin_;  // [σ1]
   scene::Box box_{1.0};
   CellList cells_;

@@ -1,0 +1,123 @@
+#pragma once
+/// One readable loop step (STYLE P5) over grains and piston: neighbour check, one stepper
+/// step, and the energy account the balance needs. Phases (preparation, shear) change the
+/// scene's constants between steps and call forces_changed().
+#include <cstdint>
+#include <functional>
+#include <utility>
+
+#include "dilatancy/dynamics/granular_system.hpp"
+#include "dilatancy/neighbor/verlet_list.hpp"
+
+namespace dilatancy::dynamics {
+
+/// ∫ power dt since the account was opened, accumulated once per step from the force
+/// evaluation of that step (SPEC §3 energy balance).
+struct EnergyAccount {
+  double work_drive = 0.0;               // ∫ −U F_x dt
+  double work_load = 0.0;                // ∫ −P Lx Ẏ dt
+  double dissipated_grain_grain = 0.0;   // ∫ Σ (γ/2) v_n² dt, grain pairs
+  double dissipated_grain_wall = 0.0;    // … grain–wall-disk pairs
+  double dissipated_drag = 0.0;          // ∫ η m v² dt (preparation only)
+  [[nodiscard]] double net_input() const noexcept {
+    return work_drive + work_load - dissipated_grain_grain - dissipated_grain_wall -
+           dissipated_drag;
+  }
+};
+
+template <contact::NormalLaw Law, class Stepper>
+class Simulation {
+ public:
+  /// q, v of length geometry.state_size(); t0 the time of that state, step0 its step number.
+  Simulation(SceneGeometry geometry, Law law, double dt, double skin, state::Coords q,
+             state::Coords v, double t0 = 0.0, std::int64_t step0 = 0)
+      : geometry_(std::move(geometry)),
+        neighbors_(skin),
+        system_(geometry_, law, neighbors_, 0.0),
+        q_(std::move(q)),
+        v_(std::move(v)),
+        dt_(dt),
+        t0_(t0),
+        step0_(step0),
+        step_(step0),
+        t_(t0) {}
+  Simulation(const Simulation&) = delete;  // the system refers to our geometry and lists
+  Simulation& operator=(const Simulation&) = delete;
+
+  void step() {
+    const bool piston = geometry_.has_piston();
+    const double X = piston ? q_[geometry_.piston_x_index()] : 0.0;
+    const double Y = piston ? q_[geometry_.piston_y_index()] : 0.0;
+    const double X_next = piston ? X + v_[geometry_.piston_x_index()] * dt_ : 0.0;
+    const double Y_next = piston ? Y + v_[geometry_.piston_y_index()] * dt_ : 0.0;
+    if (neighbors_.is_stale_for_next_step(q_, v_, dt_, X_next, Y_next)) rebuild_neighbors();
+    stepper_.do_step(std::ref(system_), std::make_pair(std::ref(q_), std::ref(v_)), t_, dt_);
+    ++step_;
+    // From the step count, not by summing dt: no drift, and the same t after a resume.
+    t_ = t0_ + static_cast<double>(step_ - step0_) * dt_;
+    const ForceTotals& f = system_.last_totals();
+    account_.work_drive += f.power_drive * dt_;
+    account_.work_load += f.power_load * dt_;
+    account_.dissipated_grain_grain += f.dissipation_grain_grain * dt_;
+    account_.dissipated_grain_wall += f.dissipation_grain_wall * dt_;
+    account_.dissipated_drag += f.drag_power * dt_;
+  }
+
+  /// Wraps the grains into [0, Lx) and rebuilds the lists at the current positions.
+  void rebuild_neighbors() {
+    const std::size_t n = geometry_.grain_count();
+    for (std::size_t i = 0; i < n; ++i) q_[i] = geometry_.box.wrap(q_[i]);
+    const bool piston = geometry_.has_piston();
+    neighbors_.rebuild(q_, geometry_.grains, geometry_.box, geometry_.bottom, geometry_.top,
+                       piston ? q_[geometry_.piston_x_index()] : 0.0,
+                       piston ? q_[geometry_.piston_y_index()] : 0.0);
+  }
+
+  /// Rebuilds the lists exactly as they were built at `positions` (a checkpoint's), so that a
+  /// resumed run sums its forces in the same order as the uninterrupted one.
+  void rebuild_neighbors_at(const state::Coords& positions, double piston_x, double piston_y) {
+    neighbors_.rebuild(positions, geometry_.grains, geometry_.box, geometry_.bottom,
+                       geometry_.top, piston_x, piston_y);
+  }
+
+  /// Resume: continue counting from a checkpoint's step (t follows from it).
+  void set_step(std::int64_t step) noexcept {
+    step_ = step;
+    t_ = t0_ + static_cast<double>(step_ - step0_) * dt_;
+  }
+
+  /// After changing gravity, load, drag, piston motion or velocities outside the stepper.
+  void forces_changed() { stepper_.reset(); }
+  /// Resume: the stepper's stored acceleration from a checkpoint.
+  void restore_acceleration(const state::Coords& a) { stepper_.initialize(a); }
+
+  [[nodiscard]] SceneGeometry& geometry() noexcept { return geometry_; }
+  [[nodiscard]] const SceneGeometry& geometry() const noexcept { return geometry_; }
+  [[nodiscard]] GranularSystem<Law>& system() noexcept { return system_; }
+  [[nodiscard]] const GranularSystem<Law>& system() const noexcept { return system_; }
+  [[nodiscard]] const neighbor::VerletList& neighbors() const noexcept { return neighbors_; }
+  [[nodiscard]] state::Coords& positions() noexcept { return q_; }
+  [[nodiscard]] state::Coords& velocities() noexcept { return v_; }
+  [[nodiscard]] const state::Coords& positions() const noexcept { return q_; }
+  [[nodiscard]] const state::Coords& velocities() const noexcept { return v_; }
+  [[nodiscard]] double time() const noexcept { return t_; }
+  [[nodiscard]] double dt() const noexcept { return dt_; }
+  [[nodiscard]] std::int64_t step_count() const noexcept { return step_; }
+  [[nodiscard]] EnergyAccount& account() noexcept { return account_; }
+  [[nodiscard]] const EnergyAccount& account() const noexcept { return account_; }
+
+ private:
+  SceneGeometry geometry_;
+  neighbor::VerletList neighbors_;
+  GranularSystem<Law> system_;
+  Stepper stepper_;
+  state::Coords q_, v_;
+  double dt_;
+  double t0_;
+  std::int64_t step0_;
+  std::int64_t step_;
+  double t_;
+  EnergyAccount account_;
+};
+
+}  // namespace dilatancy::dynamics
