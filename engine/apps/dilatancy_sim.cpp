@@ -1,25 +1,150 @@
-// dilatancy-sim: the full disk simulation. Until the engine lands it says so and exits 2
-// for any command, rather than pretending to run.
+// dilatancy-sim: the full disk simulation of SPEC §1–3.
+//   run [SCENE.toml] --out RUN.h5 [--set table.key=value ...] [--resume] [--json] [--progress]
+//   describe [SCENE.toml] [--set ...]      the resolved scene and its derived numbers
+#include <unistd.h>
+
+#include <cstdio>
 #include <iostream>
-#include <string_view>
+#include <string>
+#include <vector>
 
 #include "dilatancy/core/build_info.hpp"
+#include "dilatancy/core/command_line.hpp"
 #include "dilatancy/core/error.hpp"
-#include "dilatancy/engine/engine_info.hpp"
+#include "dilatancy/core/json_writer.hpp"
+#include "dilatancy/dynamics/run.hpp"
+
+namespace {
+
+using namespace dilatancy;
+
+constexpr const char* kUsage = R"(usage: dilatancy-sim COMMAND [SCENE.toml] [options]
+
+The sheared, compressed 2D layer of disks of SPEC §1-3 (Das, Hentschel, Procaccia).
+
+commands:
+  run [SCENE.toml] --out RUN.h5   prepare (or reuse the prepared state), shear, write RUN.h5
+        --set table.key=value     override any scene key, e.g. --set shear.U=14 (repeatable)
+        --resume                  continue a killed run from RUN.h5.checkpoint
+        --json                    print the closing summary as one JSON object
+        --progress / --quiet      progress line on stderr (default: only on a terminal)
+  describe [SCENE.toml] [--set ...]   print the resolved scene and its derived numbers
+
+Without SCENE.toml the built-in default is used: the paper's scene (N = 4000, Lx = 60, U = 14,
+gamma' = 10, Hookean). Scene tables: [grains] [box] [walls] [piston] [gravity] [shear]
+[contact] [integrator] [prepare] [run]; see examples/ and docs/output.md.
+)";
+
+struct Options {
+  std::filesystem::path scene_file;
+  std::vector<std::string> overrides;
+  std::filesystem::path out;
+  bool resume = false, json = false, progress = false;
+};
+
+Options parse(const std::string& command, core::CommandLine& cl) {
+  Options o;
+  o.json = cl.take_switch("--json");
+  o.resume = cl.take_switch("--resume");
+  const bool loud = cl.take_switch("--progress");
+  const bool quiet = cl.take_switch("--quiet");
+  o.progress = loud || (!quiet && isatty(STDERR_FILENO) != 0);
+  o.overrides = cl.take_all("--set");
+  if (auto out = cl.take_option("--out")) o.out = *out;
+  const auto positionals = cl.take_positionals();
+  if (positionals.size() > 1)
+    throw core::ConfigError("'" + positionals[1] + "': expected one scene file, got " +
+                            std::to_string(positionals.size()));
+  if (!positionals.empty()) o.scene_file = positionals[0];
+  cl.require_all_consumed({"--json", "--resume", "--progress", "--quiet", "--set", "--out", "--help"});
+  if (command == "run" && o.out.empty())
+    throw core::ConfigError("run: --out RUN.h5 is required (the file the run writes)");
+  return o;
+}
+
+int run(const Options& o, const std::string& command_line) {
+  scene::SceneConfig scene = scene::load_scene(o.scene_file, o.overrides);
+  dynamics::install_stop_handlers();
+  dynamics::RunOptions options;
+  options.out = o.out;
+  options.resume = o.resume;
+  options.progress = o.progress;
+  options.command_line = command_line;
+  if (!o.json) std::cout << "# dilatancy-sim " << core::build_info::version << ": resolved scene\n"
+                         << dynamics::describe_scene(scene) << std::flush;
+  const dynamics::RunSummary s = dynamics::run_scene(scene, options);
+  if (o.json) {
+    core::JsonWriter j;
+    j.begin_object().field("file", s.file.string()).field("complete", !s.interrupted);
+    j.field("grains", s.grains).field("rest_height", s.rest_height);
+    j.field("mean_delta", s.mean_delta).field("mean_delta_error", s.mean_delta_error);
+    j.field("averaged_samples", s.averaged_samples).field("final_time", s.final_time);
+    j.field("steps", s.steps).field("wall_seconds", s.wall_seconds);
+    j.field("steps_per_second", s.steps_per_second);
+    j.field("ns_per_grain_step", s.grains > 0 && s.steps_per_second > 0
+                                     ? 1e9 / (s.steps_per_second * static_cast<double>(s.grains))
+                                     : 0.0);
+    j.field("energy_residual", s.energy_residual).field("dissipated", s.dissipated);
+    j.field("prepared_file", s.prepared_file.string()).field("prepared_reused", s.prepared_reused);
+    j.field("prepare_seconds", s.prepare_seconds).field("resumed", s.resumed);
+    std::cout << j.end_object().str();
+  } else {
+    std::printf("%s %s: N = %lld, Ly(0) = %.6g, t = %.6g (%lld steps, %.3g steps/s)\n",
+                s.interrupted ? "interrupted (checkpoint written; continue with --resume)" : "done",
+                s.file.string().c_str(), static_cast<long long>(s.grains), s.rest_height, s.final_time,
+                static_cast<long long>(s.steps), s.steps_per_second);
+    std::printf("<delta> = %.6g +- %.2g sigma1 (second half, %lld samples, 10-block error)\n", s.mean_delta,
+                s.mean_delta_error, static_cast<long long>(s.averaged_samples));
+    std::printf("energy residual %.3g against %.3g dissipated; prepared state %s%s\n", s.energy_residual,
+                s.dissipated, s.prepared_file.empty() ? "(none)" : s.prepared_file.string().c_str(),
+                s.prepared_reused ? " (reused)" : "");
+  }
+  return s.interrupted ? 130 : core::kOk;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
-  using namespace dilatancy;
-  const std::string_view command = argc > 1 ? argv[1] : "--help";
+  const std::string command = argc > 1 ? argv[1] : "--help";
+  if (command == "--help" || command == "-h" || command == "help") {
+    std::cout << kUsage;
+    return core::kOk;
+  }
   if (command == "--version") {
-    std::cout << "dilatancy-sim " << core::build_info::version << " (" << core::build_info::git_hash
-              << ")\n";
+    std::cout << "dilatancy-sim " << core::build_info::version << " (" << core::build_info::git_hash << ")\n";
     return core::kOk;
   }
-  if (command == "--help" || command == "-h") {
-    std::cout << "usage: dilatancy-sim run SCENE.toml --out RUN.h5   (not available yet)\n"
-              << "note: " << engine::capability_summary() << "\n";
-    return core::kOk;
+  try {
+    if (command != "run" && command != "describe") {
+      const std::string near = core::nearest_key(command, {"run", "describe"});
+      throw core::ConfigError("unknown command '" + command + "'" +
+                              (near.empty() ? "" : "; did you mean " + near + "?") + " (commands: run describe)");
+    }
+    core::CommandLine cl(argc, argv, 2);
+    if (cl.take_switch("--help")) {
+      std::cout << kUsage;
+      return core::kOk;
+    }
+    const Options o = parse(command, cl);
+    std::string command_line;
+    for (int i = 0; i < argc; ++i) command_line += (i ? " " : "") + std::string(argv[i]);
+    if (command == "describe") {
+      scene::SceneConfig scene = scene::load_scene(o.scene_file, o.overrides);
+      std::cout << dynamics::describe_scene(scene);
+      return core::kOk;
+    }
+    return run(o, command_line);
+  } catch (const core::ConfigError& e) {
+    std::cerr << "dilatancy-sim: " << e.what() << "\n";
+    return core::kBadInput;
+  } catch (const core::NumericalError& e) {
+    std::cerr << "dilatancy-sim: " << e.what() << "\n";
+    return core::kNumerical;
+  } catch (const core::IoError& e) {
+    std::cerr << "dilatancy-sim: " << e.what() << "\n";
+    return core::kIo;
+  } catch (const std::exception& e) {
+    std::cerr << "dilatancy-sim: internal error: " << e.what() << "\n";
+    return core::kFailure;
   }
-  std::cerr << "dilatancy-sim: '" << command << "': " << engine::capability_summary() << "\n";
-  return core::kBadInput;
 }

@@ -52,6 +52,27 @@ std::optional<std::string> CommandLine::take_option(std::string_view name) {
   return find_option(name);
 }
 
+std::vector<std::string> CommandLine::take_all(std::string_view name) {
+  std::vector<std::string> values;
+  for (std::size_t i = 0; i < args_.size(); ++i) {
+    auto& a = args_[i];
+    if (a.used) continue;
+    if (a.text == name) {
+      if (i + 1 >= args_.size() || args_[i + 1].used)
+        throw ConfigError(std::string(name) + ": missing value");
+      a.used = true;
+      args_[i + 1].used = true;
+      values.push_back(args_[i + 1].text);
+      ++i;
+    } else if (a.text.size() > name.size() && a.text.compare(0, name.size(), name) == 0 &&
+               a.text[name.size()] == '=') {
+      a.used = true;
+      values.push_back(a.text.substr(name.size() + 1));
+    }
+  }
+  return values;
+}
+
 std::vector<std::string> CommandLine::take_positionals() {
   std::vector<std::string> out;
   for (auto& a : args_) {

@@ -19,6 +19,8 @@ class CommandLine {
   bool take_switch(std::string_view name);
   /// The value of `--name value` or `--name=value`; ConfigError when the value is missing.
   std::optional<std::string> take_option(std::string_view name);
+  /// Every value of a repeatable option (`--set a=1 --set b=2`), in order.
+  std::vector<std::string> take_all(std::string_view name);
   /// Every remaining argument that does not start with "--", in order.
   std::vector<std::string> take_positionals();
   /// Assigns `--key value` for each described field (underscores may be written as dashes).

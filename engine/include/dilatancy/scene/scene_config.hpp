@@ -144,7 +144,7 @@ struct PrepareConfig {
   bool enabled = true;
   double insert_area_fraction = 0.3;  // random insertion, no overlap
   double P0 = 0.1;                    // compression target pressure
-  double compress_speed = 1.0;        // piston speed while compressing [σ1/time]
+  double compress_speed = 10.0;       // piston speed while compressing [σ1/time]
   double compress_drag = 0.3;         // η while compressing [1/time]
   double settle_drag = 2.0;           // η while settling
   double rest_kinetic_energy = 1e-8;  // per grain [m g σ1]: "at rest" below this …

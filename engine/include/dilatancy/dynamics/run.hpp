@@ -1,0 +1,55 @@
+#pragma once
+/// A whole run of `dilatancy-sim run`: the scene's initial state (explicit grains, insertion,
+/// or the preparation of SPEC §2, reused from its file when it exists), then the shear at U
+/// with the observables of SPEC §3 sampled into the run's HDF5 file, checkpoints, and resume.
+/// The law and the stepper are chosen here, once (STYLE P2), by std::visit.
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "dilatancy/scene/scene_config.hpp"
+
+namespace dilatancy::dynamics {
+
+struct RunOptions {
+  std::filesystem::path out;  // RUN.h5; RUN.h5.partial while running, RUN.h5.checkpoint beside
+  bool resume = false;        // continue from RUN.h5.checkpoint if there is one
+  bool progress = false;      // a progress line on stderr
+  std::string command_line;
+  /// Called with lines of text to print at start (the resolved scene and derived numbers).
+  std::function<void(const std::string&)> report;
+};
+
+struct RunSummary {
+  std::filesystem::path file;
+  std::int64_t grains = 0;
+  double rest_height = 0.0;       // Ly(0) [σ1]
+  double mean_delta = 0.0;        // ⟨δ⟩ over the second half of the run [σ1]
+  double mean_delta_error = 0.0;  // its standard error from 10 blocks (crude; see fitting/)
+  std::int64_t averaged_samples = 0;
+  double final_time = 0.0;
+  std::int64_t steps = 0;          // steps of the shear phase
+  double wall_seconds = 0.0;       // of the shear phase in this process
+  double steps_per_second = 0.0;
+  double energy_residual = 0.0;    // E(T) − E(0) − ∫(power in − dissipated) dt
+  double dissipated = 0.0;         // ∫ dissipated power dt
+  bool prepared_reused = false;
+  std::filesystem::path prepared_file;
+  double prepare_seconds = 0.0;
+  bool resumed = false;
+  bool interrupted = false;        // stopped by SIGINT/SIGTERM after a checkpoint
+};
+
+/// Runs the scene (already validated by scene::load_scene). Throws core::ConfigError,
+/// NumericalError or IoError with a message naming what failed.
+RunSummary run_scene(scene::SceneConfig& scene, const RunOptions& options);
+
+/// The resolved scene and its derived numbers (ζ, e, t_c, Δt/Δt_crit per pair class), as text.
+std::string describe_scene(scene::SceneConfig& scene);
+
+/// SIGINT/SIGTERM make a running run_scene write a checkpoint and return (interrupted).
+void install_stop_handlers();
+
+}  // namespace dilatancy::dynamics

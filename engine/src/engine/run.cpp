@@ -1,0 +1,445 @@
+#include "dilatancy/dynamics/run.hpp"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <boost/numeric/odeint/stepper/velocity_verlet.hpp>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <numbers>
+#include <optional>
+#include <variant>
+
+#include "dilatancy/contact/any_law.hpp"
+#include "dilatancy/contact/pair_class.hpp"
+#include "dilatancy/core/error.hpp"
+#include "dilatancy/core/json_writer.hpp"
+#include "dilatancy/dynamics/half_step_verlet.hpp"
+#include "dilatancy/dynamics/prepare_protocol.hpp"
+#include "dilatancy/io/checkpoint.hpp"
+#include "dilatancy/io/run_file.hpp"
+#include "dilatancy/observe/energy.hpp"
+#include "dilatancy/observe/profiles.hpp"
+
+namespace dilatancy::dynamics {
+
+namespace {
+
+using core::format_double;
+using core::NumericalError;
+
+/// The one piece of global state: a signal handler can only set a flag.
+std::atomic<int> g_stop_signal{0};
+extern "C" void on_stop_signal(int signal) { g_stop_signal.store(signal); }
+
+using HalfStep = HalfStepVerlet<state::Coords>;
+using OdeintVerlet = boost::numeric::odeint::velocity_verlet<state::Coords>;
+using AnyStepper = std::variant<HalfStep, OdeintVerlet>;
+
+AnyStepper make_stepper(const std::string& name) {
+  if (name == "velocity_verlet") return OdeintVerlet{};
+  return HalfStep{};
+}
+
+std::filesystem::path checkpoint_path(const std::filesystem::path& out) {
+  return std::filesystem::path(out.string() + ".checkpoint");
+}
+
+/// Finite or a NumericalError naming the step, the grain and the quantity (SPEC §6).
+void require_finite(const state::Coords& q, const state::Coords& v, std::size_t n,
+                    std::int64_t step, double t) {
+  for (std::size_t k = 0; k < q.size(); ++k) {
+    if (std::isfinite(q[k]) && std::isfinite(v[k])) continue;
+    const bool piston = k >= 2 * n;
+    const std::string what = piston ? (k == 2 * n ? "piston X" : "piston Y")
+                                    : std::string(k < n ? "x" : "y") + " of grain " +
+                                          std::to_string(k < n ? k : k - n);
+    throw NumericalError("non-finite " + std::string(std::isfinite(q[k]) ? "velocity" : "position") +
+                         " (" + what + ") at step " + std::to_string(step) + ", t = " +
+                         format_double(t) + ": the run is unstable (check integrator.dt against "
+                         "the Δt_crit printed at start); the last checkpoint is intact");
+  }
+}
+
+/// Block-averaged mean and standard error of x over `blocks` equal blocks.
+std::pair<double, double> block_mean(const std::vector<double>& x, int blocks) {
+  if (x.empty()) return {0.0, 0.0};
+  double sum = 0.0;
+  for (const double v : x) sum += v;
+  const double mean = sum / static_cast<double>(x.size());
+  const std::size_t size = x.size() / static_cast<std::size_t>(blocks);
+  if (size == 0) return {mean, 0.0};
+  double var = 0.0;
+  for (int b = 0; b < blocks; ++b) {
+    double m = 0.0;
+    for (std::size_t k = 0; k < size; ++k) m += x[static_cast<std::size_t>(b) * size + k];
+    m /= static_cast<double>(size);
+    var += (m - mean) * (m - mean);
+  }
+  return {mean, std::sqrt(var / (blocks * (blocks - 1.0)))};
+}
+
+/// What a sample writes: the series, in a fixed order.
+struct Series {
+  io::SeriesId delta, piston_y, piston_vy, piston_fx, piston_fy, kinetic, elastic, gravitational,
+      total, power_drive, power_load, diss_gg, diss_gw, work_in, dissipated, residual, contacts;
+};
+
+template <contact::NormalLaw Law, class Stepper>
+class ShearRun {
+ public:
+  ShearRun(scene::SceneConfig& scene, const RunOptions& options, Law law)
+      : scene_(scene), options_(options), law_(law) {}
+
+  RunSummary run() {
+    RunSummary summary;
+    summary.file = options_.out;
+    SceneRandom random(static_cast<std::uint64_t>(scene_.run.seed));
+    SceneGeometry geometry = build_geometry(scene_, random);
+    summary.grains = static_cast<std::int64_t>(geometry.grain_count());
+    const double dt = scene_.integrator.dt;
+    const std::size_t n = geometry.grain_count();
+
+    const std::filesystem::path ckpt_file = checkpoint_path(options_.out);
+    std::optional<io::Checkpoint> checkpoint;
+    std::error_code ec;
+    if (options_.resume && std::filesystem::exists(ckpt_file, ec)) checkpoint = io::read_checkpoint(ckpt_file);
+    const std::string scene_text = scene::to_toml(scene_);
+    if (checkpoint && checkpoint->texts["scene"] != scene_text)
+      throw core::ConfigError(ckpt_file.string() + ": the checkpoint was written for another scene "
+                              "(different parameters or --set values); rerun without --resume or "
+                              "with the same scene");
+
+    // The initial state of the shear phase.
+    state::Coords q, v;
+    double rest_height = 0.0;
+    if (!scene_.grains.x.empty()) {
+      q.assign(geometry.state_size(), 0.0);
+      v.assign(geometry.state_size(), 0.0);
+      const auto& g = scene_.grains;
+      for (std::size_t i = 0; i < n; ++i) {
+        q[i] = g.x[i];
+        q[n + i] = g.y[i];
+        if (!g.vx.empty()) v[i] = g.vx[i];
+        if (!g.vy.empty()) v[n + i] = g.vy[i];
+      }
+    } else if (scene_.prepare.enabled) {
+      const std::string key = preparation_key(scene_);
+      const std::filesystem::path folder = scene_.prepare.cache_dir.empty()
+                                               ? options_.out.parent_path() / "prepared"
+                                               : std::filesystem::path(scene_.prepare.cache_dir);
+      const auto file = preparation_file(folder, key);
+      const auto start = std::chrono::steady_clock::now();
+      std::optional<PreparedState> prepared = load_prepared(file, key, geometry);
+      if (!prepared) {
+        prepared = run_preparation<Law, Stepper>(
+            scene_, geometry, law_, insert_grains(geometry, scene_.prepare.insert_area_fraction, random),
+            [this](std::string_view phase, double t, double figure) { progress_line(phase, t, figure); });
+        prepared->file = file;
+        save_prepared(file, key, *prepared, geometry);
+      }
+      summary.prepare_seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      summary.prepared_reused = prepared->reused;
+      summary.prepared_file = file;
+      q = prepared->q;
+      v = prepared->v;
+      rest_height = prepared->rest_height;
+    } else {
+      q = insert_grains(geometry, scene_.prepare.insert_area_fraction, random);
+      v.assign(geometry.state_size(), 0.0);
+    }
+    if (geometry.has_piston()) {
+      if (scene_.piston.Y0) q[geometry.piston_y_index()] = *scene_.piston.Y0;
+      if (!scene_.prepare.enabled) rest_height = q[geometry.piston_y_index()];
+      v[geometry.piston_x_index()] = geometry.U;
+      if (!geometry.piston_free) v[geometry.piston_y_index()] = 0.0;
+    }
+    summary.rest_height = rest_height;
+
+    Simulation<Law, Stepper> sim(geometry, law_, dt, scene_.integrator.skin, q, v);
+    const auto total_steps = std::llround(scene_.run.duration / dt);
+    const auto sample_every = std::max<long long>(1, std::llround(scene_.run.sample_dt / dt));
+    const auto snapshot_every = std::max<long long>(sample_every, std::llround(scene_.run.snapshot_dt / dt));
+    const auto checkpoint_every =
+        std::max<long long>(sample_every, std::llround(scene_.run.checkpoint_interval / dt));
+    const std::int64_t average_from = total_steps / 2;
+
+    observe::ProfileAccumulator profiles(
+        scene_.run.profile_bins, profile_top(geometry, sim.positions()), geometry.box.Lx);
+
+    std::optional<io::RunFile> file;
+    double energy0 = 0.0;
+    if (checkpoint) {
+      auto& c = *checkpoint;
+      io::RunFile::Lengths keep;
+      for (const auto& [k, value] : c.integers)
+        if (k.rfind("run_file/", 0) == 0) keep[k.substr(9)] = value;
+      file.emplace(io::RunFile::open_for_resume(io::RunFile::partial_path_for(options_.out), keep,
+                                                options_.command_line));
+      sim.positions() = c.arrays["q"];
+      sim.velocities() = c.arrays["v"];
+      sim.rebuild_neighbors_at(c.arrays["q_built"], c.arrays["piston_built"][0], c.arrays["piston_built"][1]);
+      sim.restore_acceleration(c.arrays["a"]);
+      sim.set_step(c.integers["step"]);
+      const auto& acc = c.arrays["account"];
+      sim.account() = {acc[0], acc[1], acc[2], acc[3], acc[4]};
+      energy0 = c.arrays["energy0"][0];
+      window_ = c.arrays["delta_window"];
+      profiles.restore(c.arrays["profiles"]);
+      summary.resumed = true;
+    } else {
+      io::RunHeader header;
+      header.command_line = options_.command_line;
+      header.seed = scene_.run.seed;
+      header.scene_toml = scene_text;
+      scene::for_each_table(scene_, [&](std::string_view name, const core::FieldList& fields) {
+        header.parameters.push_back({std::string(name), fields});
+      });
+      file.emplace(io::RunFile::create(options_.out, header));
+      sim.rebuild_neighbors();
+      energy0 = observe::energies(sim.positions(), sim.velocities(), sim.geometry(), law_, sim.neighbors()).total();
+    }
+    file->set_grains(geometry.grains.radius, geometry.grains.species);
+    file->set_summary("rest_height", rest_height);
+    const Series series = add_series(*file, geometry.has_piston());
+    if (!checkpoint) {
+      sample(*file, series, sim, energy0, rest_height);
+      snapshot(*file, sim);
+    }
+
+    const auto wall_start = std::chrono::steady_clock::now();
+    const std::int64_t first_step = sim.step_count();
+    last_progress_ = wall_start;
+    bool checkpoint_due = false;
+    while (sim.step_count() < total_steps) {
+      const std::int64_t next = sim.step_count() + 1;
+      const bool stop = g_stop_signal.load() != 0;
+      checkpoint_due = next % checkpoint_every == 0 || next == total_steps || stop;
+      sim.system().capture_acceleration(checkpoint_due);
+      sim.step();
+      const std::int64_t step = sim.step_count();
+      if (step % sample_every == 0 || step == total_steps) {
+        require_finite(sim.positions(), sim.velocities(), n, step, sim.time());
+        const double delta = sample(*file, series, sim, energy0, rest_height);
+        if (step > average_from) window_.push_back(delta);
+        if (sim.time() >= scene_.run.profile_start) profiles.add(sim.positions(), sim.velocities(), geometry);
+        if (step % snapshot_every == 0 || step == total_steps) snapshot(*file, sim);
+        if (options_.progress) progress_line("shear", sim.time(), delta);
+      }
+      if (checkpoint_due) {
+        write_checkpoint(*file, sim, energy0, profiles, scene_text);
+        if (stop && step < total_steps) {
+          summary.interrupted = true;
+          break;
+        }
+      }
+    }
+    if (options_.progress) std::fprintf(stderr, "\n");
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+
+    const observe::Energies e_end =
+        observe::energies(sim.positions(), sim.velocities(), sim.geometry(), law_, sim.neighbors());
+    summary.energy_residual = e_end.total() - energy0 - sim.account().net_input();
+    summary.dissipated = sim.account().dissipated_grain_grain + sim.account().dissipated_grain_wall +
+                         sim.account().dissipated_drag;
+    summary.final_time = sim.time();
+    summary.steps = sim.step_count();
+    summary.wall_seconds = wall;
+    summary.steps_per_second = wall > 0 ? static_cast<double>(sim.step_count() - first_step) / wall : 0.0;
+    const auto [mean, error] = block_mean(window_, 10);
+    summary.mean_delta = mean;
+    summary.mean_delta_error = error;
+    summary.averaged_samples = static_cast<std::int64_t>(window_.size());
+    if (summary.interrupted) return summary;
+
+    profiles.write(*file);
+    file->set_summary("mean_delta_second_half", mean);
+    file->set_summary("mean_delta_block_error", error);
+    file->set_summary("energy_residual", summary.energy_residual);
+    file->set_summary("dissipated", summary.dissipated);
+    file->finish();
+    std::filesystem::remove(ckpt_file, ec);
+    return summary;
+  }
+
+ private:
+  static double profile_top(const SceneGeometry& g, const state::Coords& q) {
+    if (g.has_piston()) return 1.5 * q[g.piston_y_index()];
+    double top = 1.0;
+    for (std::size_t i = 0; i < g.grain_count(); ++i) top = std::max(top, q[g.grain_count() + i]);
+    return 1.5 * top;
+  }
+
+  static Series add_series(io::RunFile& f, bool piston) {
+    Series s{};
+    s.delta = f.add_series("delta", "sigma1", "dilation delta = Y - Ly(0)");
+    if (piston) {
+      s.piston_y = f.add_series("piston_y", "sigma1", "piston height Y (centre line of its disks)");
+      s.piston_vy = f.add_series("piston_vy", "sigma1/time", "piston velocity dY/dt");
+      s.piston_fx = f.add_series("piston_force_x", "m g", "x contact force of the grains on the piston");
+      s.piston_fy = f.add_series("piston_force_y", "m g", "y contact force of the grains on the piston");
+    }
+    s.kinetic = f.add_series("kinetic_energy", "m g sigma1", "1/2 m sum v^2 + 1/2 M Ydot^2");
+    s.elastic = f.add_series("elastic_energy", "m g sigma1", "sum of contact elastic energies");
+    s.gravitational = f.add_series("gravitational_energy", "m g sigma1", "m g sum y + M g Y");
+    s.total = f.add_series("total_energy", "m g sigma1", "kinetic + elastic + gravitational");
+    s.power_drive = f.add_series("power_drive", "m g sigma1/time", "power of the x drive: -U F_x");
+    s.power_load = f.add_series("power_load", "m g sigma1/time", "power of the load: -P Lx Ydot");
+    s.diss_gg = f.add_series("dissipation_grain_grain", "m g sigma1/time", "contact damping power, grain pairs");
+    s.diss_gw = f.add_series("dissipation_grain_wall", "m g sigma1/time", "contact damping power, grain-wall pairs");
+    s.work_in = f.add_series("work_in", "m g sigma1", "time integral of power_drive + power_load");
+    s.dissipated = f.add_series("dissipated", "m g sigma1", "time integral of all dissipated power");
+    s.residual = f.add_series("energy_residual", "m g sigma1",
+                              "E(t) - E(0) - (work_in - dissipated): the integrator's error");
+    s.contacts = f.add_series("contacts", "1", "number of contacts");
+    return s;
+  }
+
+  double sample(io::RunFile& f, const Series& s, const Simulation<Law, Stepper>& sim, double energy0,
+                double rest_height) {
+    const auto& g = sim.geometry();
+    const std::int64_t step = sim.step_count();
+    const double t = sim.time();
+    const observe::Energies e = observe::energies(sim.positions(), sim.velocities(), g, law_, sim.neighbors());
+    const ForceTotals& ft = sim.system().last_totals();
+    const EnergyAccount& acc = sim.account();
+    const double Y = g.has_piston() ? sim.positions()[g.piston_y_index()] : 0.0;
+    const double delta = Y - rest_height;
+    f.append(s.delta, step, t, delta);
+    if (g.has_piston()) {
+      f.append(s.piston_y, step, t, Y);
+      f.append(s.piston_vy, step, t, sim.velocities()[g.piston_y_index()]);
+      f.append(s.piston_fx, step, t, ft.piston_force_x);
+      f.append(s.piston_fy, step, t, ft.piston_force_y);
+    }
+    f.append(s.kinetic, step, t, e.kinetic);
+    f.append(s.elastic, step, t, e.elastic);
+    f.append(s.gravitational, step, t, e.gravitational);
+    f.append(s.total, step, t, e.total());
+    f.append(s.power_drive, step, t, ft.power_drive);
+    f.append(s.power_load, step, t, ft.power_load);
+    f.append(s.diss_gg, step, t, ft.dissipation_grain_grain);
+    f.append(s.diss_gw, step, t, ft.dissipation_grain_wall);
+    f.append(s.work_in, step, t, acc.work_drive + acc.work_load);
+    f.append(s.dissipated, step, t, acc.dissipated_grain_grain + acc.dissipated_grain_wall + acc.dissipated_drag);
+    last_residual_ = e.total() - energy0 - acc.net_input();
+    f.append(s.residual, step, t, last_residual_);
+    f.append(s.contacts, step, t, static_cast<double>(e.contacts));
+    return delta;
+  }
+
+  void snapshot(io::RunFile& f, const Simulation<Law, Stepper>& sim) {
+    const auto& g = sim.geometry();
+    const std::size_t n = g.grain_count();
+    const std::span<const double> q(sim.positions().data(), 2 * n), v(sim.velocities().data(), 2 * n);
+    const double top = g.has_piston() ? sim.positions()[g.piston_y_index()] : 0.0;
+    const double edges[2] = {g.box.Lx, top};
+    f.write_snapshot(sim.step_count(), sim.time(), q, v, std::span<const double, 2>(edges));
+  }
+
+  void write_checkpoint(io::RunFile& f, const Simulation<Law, Stepper>& sim, double energy0,
+                        const observe::ProfileAccumulator& profiles, const std::string& scene_text) {
+    f.flush();
+    io::Checkpoint c;
+    for (const auto& [k, value] : f.flushed_lengths()) c.integers["run_file/" + k] = value;
+    c.integers["step"] = sim.step_count();
+    c.arrays["q"] = sim.positions();
+    c.arrays["v"] = sim.velocities();
+    c.arrays["a"] = sim.system().captured_acceleration();
+    c.arrays["q_built"] = sim.neighbors().built_positions();
+    c.arrays["piston_built"] = {sim.neighbors().built_piston_x(), sim.neighbors().built_piston_y()};
+    const auto& a = sim.account();
+    c.arrays["account"] = {a.work_drive, a.work_load, a.dissipated_grain_grain, a.dissipated_grain_wall,
+                           a.dissipated_drag};
+    c.arrays["energy0"] = {energy0};
+    c.arrays["delta_window"] = window_;
+    c.arrays["profiles"] = profiles.state();
+    c.texts["scene"] = scene_text;
+    io::write_checkpoint(checkpoint_path(options_.out), c);
+  }
+
+  void progress_line(std::string_view phase, double t, double figure) {
+    if (!options_.progress) return;
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_progress_ < std::chrono::milliseconds(500)) return;
+    last_progress_ = now;
+    const double T = scene_.run.duration;
+    if (phase == "shear")
+      std::fprintf(stderr, "\r  t = %.2f / %.6g (%.0f%%)  delta = %.4g  energy residual = %.3g     ", t, T,
+                   100.0 * t / T, figure, last_residual_);
+    else
+      std::fprintf(stderr, "\r  %.*s  t = %.2f  (%.4g)     ", static_cast<int>(phase.size()), phase.data(), t,
+                   figure);
+    std::fflush(stderr);
+  }
+
+  scene::SceneConfig& scene_;
+  const RunOptions& options_;
+  Law law_;
+  std::vector<double> window_;  // δ samples of the second half
+  double last_residual_ = 0.0;
+  std::chrono::steady_clock::time_point last_progress_{};
+};
+
+}  // namespace
+
+void install_stop_handlers() {
+  std::signal(SIGINT, on_stop_signal);
+  std::signal(SIGTERM, on_stop_signal);
+}
+
+RunSummary run_scene(scene::SceneConfig& scene, const RunOptions& options) {
+  const contact::AnyLaw law =
+      contact::make_law(scene.contact.law, scene.contact.k, scene::resolved_gamma(scene),
+                        scene.contact.clip_attraction);
+  const AnyStepper stepper = make_stepper(scene.integrator.stepper);
+  return std::visit(
+      [&](const auto& l, const auto& s) {
+        using Law = std::decay_t<decltype(l)>;
+        using Stepper = std::decay_t<decltype(s)>;
+        return ShearRun<Law, Stepper>(scene, options, l).run();
+      },
+      law, stepper);
+}
+
+std::string describe_scene(scene::SceneConfig& scene) {
+  std::string out = scene::to_toml(scene);
+  const double gamma = scene::resolved_gamma(scene);
+  const double m = scene.grains.mass, dt = scene.integrator.dt;
+  out += "# derived (SPEC §6-7), gamma' = " + format_double(gamma) + "\n";
+  char line[256];
+  std::snprintf(line, sizeof line, "# %-14s %10s %10s %10s %12s %10s %12s\n", "pair class", "m_eff", "zeta",
+                "e", "t_c", "t_c/dt", "dt/dt_crit");
+  out += line;
+  struct Class {
+    const char* name;
+    double m_eff;
+  };
+  const Class classes[] = {{"grain-grain", contact::effective_mass(m, m)},
+                           {"grain-wall", m},
+                           {"grain-piston", contact::effective_mass(m, scene.piston.M)}};
+  for (const auto& c : classes) {
+    if (scene.contact.law == "hooke") {
+      const contact::PairClass p{c.m_eff, scene.contact.k, gamma};
+      const double e = scene.contact.clip_attraction ? p.clipped_restitution() : p.restitution();
+      const double t_c = scene.contact.clip_attraction ? p.clipped_contact_time() : p.contact_time();
+      std::snprintf(line, sizeof line, "# %-14s %10.4g %10.4g %10.4g %12.4g %10.4g %12.4g\n", c.name, c.m_eff,
+                    p.damping_ratio(), e, t_c, t_c / dt, dt / p.critical_time_step());
+    } else {
+      // Hertz: e and t_c depend on the impact speed; quoted at v0 = 1 for two small grains.
+      const contact::Hertz h{scene.contact.k, gamma};
+      const double r = 0.25 * scene.grains.sigma1;
+      const double e = contact::hertz_restitution(h, r, c.m_eff, 1.0);
+      const double t_c = contact::hertz_contact_time(h, r, c.m_eff, 1.0);
+      std::snprintf(line, sizeof line, "# %-14s %10.4g %10s %10.4g %12.4g %10.4g %12s\n", c.name, c.m_eff, "-", e,
+                    t_c, t_c / dt, "-");
+    }
+    out += line;
+  }
+  return out;
+}
+
+}  // namespace dilatancy::dynamics
