@@ -126,8 +126,7 @@ int main(int argc, char** argv) {
       return core::kOk;
     }
     const Options o = parse(command, cl);
-    std::string command_line;
-    for (int i = 0; i < argc; ++i) command_line += (i ? " " : "") + std::string(argv[i]);
+    const std::string command_line = core::joined_command_line(argc, argv);
     if (command == "describe") {
       scene::SceneConfig scene = scene::load_scene(o.scene_file, o.overrides);
       std::cout << dynamics::describe_scene(scene);

@@ -12,6 +12,15 @@ std::string flag_for_key(std::string_view key) {
   return flag;
 }
 
+std::string joined_command_line(int argc, const char* const* argv) {
+  std::string line;
+  for (int i = 0; i < argc; ++i) {
+    if (i > 0) line.push_back(' ');
+    line.append(argv[i]);
+  }
+  return line;
+}
+
 CommandLine::CommandLine(int argc, const char* const* argv, int first) {
   for (int i = first; i < argc; ++i) args_.push_back({argv[i], false});
 }

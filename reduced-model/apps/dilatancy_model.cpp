@@ -383,7 +383,7 @@ int main(int argc, char** argv) {
       return core::kOk;
     }
     Settings s = load_settings(command, cl);
-    for (int i = 0; i < argc; ++i) s.command_line += (i ? " " : "") + std::string(argv[i]);
+    s.command_line = core::joined_command_line(argc, argv);
     if (command == "point") return run_point(s);
     if (command == "scan") return run_scan(s);
     if (command == "phase") return run_phase(s);

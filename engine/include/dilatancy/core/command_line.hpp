@@ -37,6 +37,9 @@ class CommandLine {
   std::vector<Arg> args_;
 };
 
+/// argv joined by spaces, for provenance.
+std::string joined_command_line(int argc, const char* const* argv);
+
 /// Flag spelling of a key: "U_min" → "--U-min". Both spellings are accepted.
 std::string flag_for_key(std::string_view key);
 
