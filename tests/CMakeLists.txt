@@ -41,3 +41,8 @@ if(engine_slow_tests)
   set(DILATANCY_TEST_LIBS dilatancy::engine)
   dilatancy_test_suite(engine_slow_tests slow ${engine_slow_tests})
 endif()
+
+add_test(NAME cli.sim_end_to_end
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sim_cli_test.sh $<TARGET_FILE:dilatancy-sim>
+          ${CMAKE_CURRENT_BINARY_DIR}/sim_cli_work)
+set_tests_properties(cli.sim_end_to_end PROPERTIES LABELS unit TIMEOUT 600)

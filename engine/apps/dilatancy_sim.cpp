@@ -1,6 +1,7 @@
 // dilatancy-sim: the full disk simulation of SPEC §1–3.
 //   run [SCENE.toml] --out RUN.h5 [--set table.key=value ...] [--resume] [--json] [--progress]
 //   describe [SCENE.toml] [--set ...]      the resolved scene and its derived numbers
+//   bench [--json] [--steps S] [--warmup W] [--cache DIR] [--case NAME ...]   speed, one core
 #include <unistd.h>
 
 #include <cstdio>
@@ -12,6 +13,7 @@
 #include "dilatancy/core/command_line.hpp"
 #include "dilatancy/core/error.hpp"
 #include "dilatancy/core/json_writer.hpp"
+#include "dilatancy/dynamics/bench.hpp"
 #include "dilatancy/dynamics/run.hpp"
 
 namespace {
@@ -29,6 +31,10 @@ commands:
         --json                    print the closing summary as one JSON object
         --progress / --quiet      progress line on stderr (default: only on a terminal)
   describe [SCENE.toml] [--set ...]   print the resolved scene and its derived numbers
+  bench [--json] [--steps S] [--warmup W] [--cache DIR] [--case NAME] [--set ...]
+        steps/s and ns per grain-step of the sheared scene on one core, with the breakdown
+        (cases n4000_hooke n4000_hertz n1000_hooke n16000_hooke; prepared packings are
+        kept in DIR, default build/bench-cache; see docs/performance.md)
 
 Without SCENE.toml the built-in default is used: the paper's scene (N = 4000, Lx = 60, U = 14,
 gamma' = 10, Hookean). Scene tables: [grains] [box] [walls] [piston] [gravity] [shear]
@@ -76,8 +82,13 @@ int run(const Options& o, const std::string& command_line) {
   if (o.json) {
     core::JsonWriter j;
     j.begin_object().field("file", s.file.string()).field("complete", !s.interrupted);
-    j.field("grains", s.grains).field("rest_height", s.rest_height);
-    j.field("mean_delta", s.mean_delta).field("mean_delta_error", s.mean_delta_error);
+    j.field("grains", s.grains).field("has_piston", s.has_piston);
+    if (s.has_piston) {
+      j.field("rest_height", s.rest_height);
+      j.field("mean_delta", s.mean_delta).field("mean_delta_error", s.mean_delta_error);
+    } else {
+      j.key("rest_height").null().key("mean_delta").null().key("mean_delta_error").null();
+    }
     j.field("averaged_samples", s.averaged_samples).field("final_time", s.final_time);
     j.field("steps", s.steps).field("wall_seconds", s.wall_seconds);
     j.field("steps_per_second", s.steps_per_second);
@@ -93,13 +104,43 @@ int run(const Options& o, const std::string& command_line) {
                 s.interrupted ? "interrupted (checkpoint written; continue with --resume)" : "done",
                 s.file.string().c_str(), static_cast<long long>(s.grains), s.rest_height, s.final_time,
                 static_cast<long long>(s.steps), s.steps_per_second);
-    std::printf("<delta> = %.6g +- %.2g sigma1 (second half, %lld samples, 10-block error)\n", s.mean_delta,
-                s.mean_delta_error, static_cast<long long>(s.averaged_samples));
+    if (s.has_piston)
+      std::printf("<delta> = %.6g +- %.2g sigma1 (second half, %lld samples, 10-block error)\n", s.mean_delta,
+                  s.mean_delta_error, static_cast<long long>(s.averaged_samples));
+    else
+      std::printf("no piston in this scene: no dilation to report\n");
     std::printf("energy residual %.3g against %.3g dissipated; prepared state %s%s\n", s.energy_residual,
                 s.dissipated, s.prepared_file.empty() ? "(none)" : s.prepared_file.string().c_str(),
                 s.prepared_reused ? " (reused)" : "");
   }
   return s.interrupted ? 130 : core::kOk;
+}
+
+// --- bench ---------------------------------------------------------------------------------
+int bench(core::CommandLine& cl) {
+  dynamics::BenchOptions b;
+  const bool json = cl.take_switch("--json");
+  auto integer = [&](const char* flag, std::int64_t fallback) {
+    const auto text = cl.take_option(flag);
+    if (!text) return fallback;
+    try {
+      std::size_t used = 0;
+      const long long v = std::stoll(*text, &used);
+      if (used == text->size() && v >= 0) return static_cast<std::int64_t>(v);
+    } catch (const std::exception&) {
+    }
+    throw core::ConfigError(std::string(flag) + " " + *text + ": expected an integer >= 0");
+  };
+  b.steps = integer("--steps", 0);
+  b.warmup = integer("--warmup", b.warmup);
+  if (auto cache = cl.take_option("--cache")) b.cache = *cache;
+  b.only = cl.take_all("--case");
+  b.overrides = cl.take_all("--set");
+  cl.require_all_consumed({"--json", "--steps", "--warmup", "--cache", "--case", "--set", "--help"});
+  b.log = [](const std::string& line) { std::cerr << "bench: " << line << std::endl; };
+  const std::vector<dynamics::BenchResult> results = dynamics::run_bench(b);
+  std::cout << (json ? dynamics::bench_json(results) : dynamics::bench_table(results)) << std::flush;
+  return core::kOk;
 }
 
 }  // namespace
@@ -115,16 +156,17 @@ int main(int argc, char** argv) {
     return core::kOk;
   }
   try {
-    if (command != "run" && command != "describe") {
-      const std::string near = core::nearest_key(command, {"run", "describe"});
+    if (command != "run" && command != "describe" && command != "bench") {
+      const std::string near = core::nearest_key(command, {"run", "describe", "bench"});
       throw core::ConfigError("unknown command '" + command + "'" +
-                              (near.empty() ? "" : "; did you mean " + near + "?") + " (commands: run describe)");
+                              (near.empty() ? "" : "; did you mean " + near + "?") + " (commands: run describe bench)");
     }
     core::CommandLine cl(argc, argv, 2);
     if (cl.take_switch("--help")) {
       std::cout << kUsage;
       return core::kOk;
     }
+    if (command == "bench") return bench(cl);
     const Options o = parse(command, cl);
     const std::string command_line = core::joined_command_line(argc, argv);
     if (command == "describe") {

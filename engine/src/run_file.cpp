@@ -112,7 +112,15 @@ RunFile RunFile::open_for_resume(const std::filesystem::path& partial_path, cons
     throw core::ConfigError(p + ": a run is resumed from its NAME" + std::string(kPartialSuffix) +
                             " file");
   RunFile run(p.substr(0, p.size() - kPartialSuffix.size()), partial_path);
-  H5File file = H5File::open_read_write(partial_path);
+  // Cut back in a copy, as flush() writes (see there): a kill now leaves the partial intact.
+  const std::filesystem::path staging = p + ".flush";
+  std::error_code ec;
+  std::filesystem::remove(staging, ec);  // a flush that was killed before its rename
+  if (!std::filesystem::is_regular_file(partial_path, ec))
+    throw core::ConfigError(p + ": no such file (nothing to resume)");
+  std::filesystem::copy_file(partial_path, staging, ec);
+  if (ec) throw core::IoError(staging.string() + ": cannot stage the resume: " + ec.message());
+  H5File file = H5File::open_read_write(staging);
   {
     const H5Group root = file.root();
     if (!root.has_attribute("schema") || root.read_string_attribute("schema") != kRunSchema)
@@ -158,6 +166,9 @@ RunFile RunFile::open_for_resume(const std::filesystem::path& partial_path, cons
     provenance.attribute("resume_command_lines", std::string_view(resumes));
   }
   file.close();
+  sync_to_disk(staging);
+  std::filesystem::rename(staging, partial_path, ec);
+  if (ec) throw core::IoError(p + ": cannot move the resumed file into place: " + ec.message());
   return run;
 }
 
@@ -346,7 +357,15 @@ void RunFile::flush_snapshots(const H5Group& root) {
 
 void RunFile::flush() {
   require_open("flush");
-  H5File file = H5File::open_read_write(partial_);
+  // Copy-on-write: HDF5 is not crash-safe while a file is being modified, so a kill during a
+  // flush could leave NAME.partial damaged. The flush writes into a copy and renames it over
+  // NAME.partial only when it is complete on disk: at any moment NAME.partial is either the
+  // state of the previous flush (which the previous checkpoint describes) or of this one.
+  const std::filesystem::path staging = partial_.string() + ".flush";
+  std::error_code ec;
+  std::filesystem::copy_file(partial_, staging, std::filesystem::copy_options::overwrite_existing, ec);
+  if (ec) throw core::IoError(staging.string() + ": cannot stage the flush: " + ec.message());
+  H5File file = H5File::open_read_write(staging);
   {
     const H5Group root = file.root();
     const H5Group observables = root.open_group("observables");
@@ -368,6 +387,10 @@ void RunFile::flush() {
     summaries_.clear();
   }
   file.close();
+  sync_to_disk(staging);
+  std::filesystem::rename(staging, partial_, ec);
+  if (ec) throw core::IoError(partial_.string() + ": cannot move the flushed file into place: " + ec.message());
+  sync_to_disk(partial_.parent_path().empty() ? std::filesystem::path(".") : partial_.parent_path());
 }
 
 void RunFile::finish() {

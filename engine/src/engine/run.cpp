@@ -99,6 +99,7 @@ class ShearRun {
     SceneRandom random(static_cast<std::uint64_t>(scene_.run.seed));
     SceneGeometry geometry = build_geometry(scene_, random);
     summary.grains = static_cast<std::int64_t>(geometry.grain_count());
+    summary.has_piston = geometry.has_piston();
     const double dt = scene_.integrator.dt;
     const std::size_t n = geometry.grain_count();
 
@@ -194,7 +195,7 @@ class ShearRun {
       io::RunHeader header;
       header.command_line = options_.command_line;
       header.seed = scene_.run.seed;
-      header.scene_toml = scene_text;
+      header.scene_toml = describe_scene(scene_);  // TOML, with the derived numbers as comments
       scene::for_each_table(scene_, [&](std::string_view name, const core::FieldList& fields) {
         header.parameters.push_back({std::string(name), fields});
       });
@@ -275,8 +276,8 @@ class ShearRun {
 
   static Series add_series(io::RunFile& f, bool piston) {
     Series s{};
-    s.delta = f.add_series("delta", "sigma1", "dilation delta = Y - Ly(0)");
     if (piston) {
+      s.delta = f.add_series("delta", "sigma1", "dilation delta = Y - Ly(0)");
       s.piston_y = f.add_series("piston_y", "sigma1", "piston height Y (centre line of its disks)");
       s.piston_vy = f.add_series("piston_vy", "sigma1/time", "piston velocity dY/dt");
       s.piston_fx = f.add_series("piston_force_x", "m g", "x contact force of the grains on the piston");
@@ -308,8 +309,8 @@ class ShearRun {
     const EnergyAccount& acc = sim.account();
     const double Y = g.has_piston() ? sim.positions()[g.piston_y_index()] : 0.0;
     const double delta = Y - rest_height;
-    f.append(s.delta, step, t, delta);
     if (g.has_piston()) {
+      f.append(s.delta, step, t, delta);
       f.append(s.piston_y, step, t, Y);
       f.append(s.piston_vy, step, t, sim.velocities()[g.piston_y_index()]);
       f.append(s.piston_fx, step, t, ft.piston_force_x);

@@ -148,7 +148,12 @@ void apply_override(SceneConfig& s, std::string_view assignment) {
 
 SceneConfig load_scene(const std::filesystem::path& file, const std::vector<std::string>& overrides) {
   SceneConfig s;
-  if (!file.empty()) {
+  if (file.empty()) {
+    // The built-in default: the paper's scene narrowed to Lx = 15 (N = 1000, the same height
+    // Ly(0) ≈ 94), so that it runs in about a minute; examples/03_paper_scene is the full one.
+    s.grains.N = 1000;
+    s.box.Lx = 15.0;
+  } else {
     io::TomlDocument doc(file);
     for_each_table(s, [&](std::string_view name, const core::FieldList& fields) { doc.read(name, fields); });
     doc.require_all_consumed();

@@ -25,6 +25,7 @@ struct RunOptions {
 struct RunSummary {
   std::filesystem::path file;
   std::int64_t grains = 0;
+  bool has_piston = false;        // δ and Ly(0) mean something only with a piston
   double rest_height = 0.0;       // Ly(0) [σ1]
   double mean_delta = 0.0;        // ⟨δ⟩ over the second half of the run [σ1]
   double mean_delta_error = 0.0;  // its standard error from 10 blocks (crude; see fitting/)

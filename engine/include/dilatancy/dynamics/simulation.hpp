@@ -2,6 +2,12 @@
 /// One readable loop step (STYLE P5) over grains and piston: neighbour check, one stepper
 /// step, and the energy account the balance needs. Phases (preparation, shear) change the
 /// scene's constants between steps and call forces_changed().
+///
+/// Timing (for `dilatancy-sim bench` only): the third template parameter is NoStepTiming for
+/// every real run, which compiles to the plain step; StepTiming adds clock reads around the
+/// neighbour check, the rebuild, and each force evaluation (a wrapper around the system handed
+/// to the stepper), so the bench can split a step into forces / neighbours / integration.
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <utility>
@@ -25,7 +31,43 @@ struct EnergyAccount {
   }
 };
 
-template <contact::NormalLaw Law, class Stepper>
+/// The default: no timing, no clock reads, the step as it always was.
+struct NoStepTiming {
+  static constexpr bool enabled = false;
+};
+
+/// Accumulated wall time of the parts of Simulation::step [s], since construction or reset().
+/// stepping is the whole do_step (forces included); integration = stepping − forces.
+struct StepTiming {
+  static constexpr bool enabled = true;
+  using clock = std::chrono::steady_clock;
+  double neighbor_check = 0.0;    // is_stale_for_next_step
+  double neighbor_rebuild = 0.0;  // wrap + rebuild when stale
+  double stepping = 0.0;          // stepper do_step, force evaluations included
+  double forces = 0.0;            // inside GranularSystem::operator()
+  double bookkeeping = 0.0;       // step count, time, energy account
+  std::int64_t steps = 0, rebuilds = 0, force_evaluations = 0;
+  void reset() noexcept { *this = StepTiming{}; }
+  [[nodiscard]] static double seconds(clock::time_point a, clock::time_point b) noexcept {
+    return std::chrono::duration<double>(b - a).count();
+  }
+};
+
+/// The system as the stepper sees it, with a clock around each evaluation (StepTiming only).
+template <class System>
+struct TimedSystem {
+  const System* system;
+  StepTiming* timing;
+  template <class Q, class V, class A>
+  void operator()(const Q& q, const V& v, A& a, double t) const {
+    const auto start = StepTiming::clock::now();
+    (*system)(q, v, a, t);
+    timing->forces += StepTiming::seconds(start, StepTiming::clock::now());
+    ++timing->force_evaluations;
+  }
+};
+
+template <contact::NormalLaw Law, class Stepper, class Timing = NoStepTiming>
 class Simulation {
  public:
   /// q, v of length geometry.state_size(); t0 the time of that state, step0 its step number.
@@ -45,13 +87,32 @@ class Simulation {
   Simulation& operator=(const Simulation&) = delete;
 
   void step() {
+    [[maybe_unused]] const auto t_start = stamp();
     const bool piston = geometry_.has_piston();
     const double X = piston ? q_[geometry_.piston_x_index()] : 0.0;
     const double Y = piston ? q_[geometry_.piston_y_index()] : 0.0;
     const double X_next = piston ? X + v_[geometry_.piston_x_index()] * dt_ : 0.0;
     const double Y_next = piston ? Y + v_[geometry_.piston_y_index()] * dt_ : 0.0;
-    if (neighbors_.is_stale_for_next_step(q_, v_, dt_, X_next, Y_next)) rebuild_neighbors();
-    stepper_.do_step(std::ref(system_), std::make_pair(std::ref(q_), std::ref(v_)), t_, dt_);
+    if (neighbors_.is_stale_for_next_step(q_, v_, dt_, X_next, Y_next)) {
+      [[maybe_unused]] const auto t_stale = stamp();
+      rebuild_neighbors();
+      if constexpr (Timing::enabled) {
+        const auto t_built = StepTiming::clock::now();
+        timing_.neighbor_check += StepTiming::seconds(t_start, t_stale);
+        timing_.neighbor_rebuild += StepTiming::seconds(t_stale, t_built);
+        ++timing_.rebuilds;
+      }
+    } else if constexpr (Timing::enabled) {
+      timing_.neighbor_check += StepTiming::seconds(t_start, StepTiming::clock::now());
+    }
+    [[maybe_unused]] const auto t_step = stamp();
+    if constexpr (Timing::enabled) {
+      stepper_.do_step(TimedSystem<GranularSystem<Law>>{&system_, &timing_},
+                       std::make_pair(std::ref(q_), std::ref(v_)), t_, dt_);
+    } else {
+      stepper_.do_step(std::ref(system_), std::make_pair(std::ref(q_), std::ref(v_)), t_, dt_);
+    }
+    [[maybe_unused]] const auto t_stepped = stamp();
     ++step_;
     // From the step count, not by summing dt: no drift, and the same t after a resume.
     t_ = t0_ + static_cast<double>(step_ - step0_) * dt_;
@@ -61,6 +122,11 @@ class Simulation {
     account_.dissipated_grain_grain += f.dissipation_grain_grain * dt_;
     account_.dissipated_grain_wall += f.dissipation_grain_wall * dt_;
     account_.dissipated_drag += f.drag_power * dt_;
+    if constexpr (Timing::enabled) {
+      timing_.stepping += StepTiming::seconds(t_step, t_stepped);
+      timing_.bookkeeping += StepTiming::seconds(t_stepped, StepTiming::clock::now());
+      ++timing_.steps;
+    }
   }
 
   /// Wraps the grains into [0, Lx) and rebuilds the lists at the current positions.
@@ -105,8 +171,19 @@ class Simulation {
   [[nodiscard]] std::int64_t step_count() const noexcept { return step_; }
   [[nodiscard]] EnergyAccount& account() noexcept { return account_; }
   [[nodiscard]] const EnergyAccount& account() const noexcept { return account_; }
+  /// The accumulated times (StepTiming) or an empty tag (NoStepTiming).
+  [[nodiscard]] Timing& timing() noexcept { return timing_; }
+  [[nodiscard]] const Timing& timing() const noexcept { return timing_; }
 
  private:
+  /// A clock reading when timed; nothing (an int the optimiser drops) otherwise.
+  static auto stamp() noexcept {
+    if constexpr (Timing::enabled)
+      return StepTiming::clock::now();
+    else
+      return 0;
+  }
+
   SceneGeometry geometry_;
   neighbor::VerletList neighbors_;
   GranularSystem<Law> system_;
@@ -118,6 +195,7 @@ class Simulation {
   std::int64_t step_;
   double t_;
   EnergyAccount account_;
+  [[no_unique_address]] Timing timing_;
 };
 
 }  // namespace dilatancy::dynamics

@@ -221,6 +221,7 @@ void for_each_table(SceneConfig& s, F&& f) {
 
 /// Reads a scene file (defaults for what it leaves out), then applies `--set table.key=value`
 /// overrides in order, then validates the whole. ConfigError names file, key, value, allowed.
+/// An empty path is the built-in default scene: the defaults with N = 1000, Lx = 15.
 [[nodiscard]] SceneConfig load_scene(const std::filesystem::path& file,
                                      const std::vector<std::string>& overrides);
 /// Applies one "table.key=value" override.

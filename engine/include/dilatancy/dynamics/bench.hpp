@@ -1,0 +1,83 @@
+#pragma once
+/// `dilatancy-sim bench`: the speed of the sheared paper scene on one core (a bench, not a
+/// test). Each case is the built-in scene with a few overrides (N, Lx, law), started from its
+/// prepared packing (kept in a cache folder and reused), warmed up, then timed for a fixed
+/// number of steps with the observables sampled at the scene's cadence exactly as `run`
+/// samples them, but without the HDF5 output. The step is split into force evaluation,
+/// neighbour-list checks and rebuilds, integration (the rest of the stepper's step and the
+/// energy account) and observables; "other" is the loop itself, so the parts add up to the
+/// timed wall time.
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace dilatancy::dynamics {
+
+/// One case: the default scene with grains.N, box.Lx and contact.law replaced.
+struct BenchCaseSpec {
+  std::string name;          // e.g. "n4000_hooke"
+  std::int64_t N = 4000;
+  double Lx = 60.0;          // [σ1]; N/Lx fixed, so every case has the same column height
+  std::string law = "hooke";
+  std::int64_t steps = 0;    // default timed steps (a few seconds on one core)
+};
+
+/// The default cases, in order: the first is the sheared N = 4000 Hookean scene at U = 14,
+/// γ' = 10, the reference case.
+[[nodiscard]] std::vector<BenchCaseSpec> default_bench_cases();
+
+struct BenchOptions {
+  std::int64_t steps = 0;        // timed steps per case; 0: each case's default
+  std::int64_t warmup = 20000;   // untimed steps before (t = 2, as scripts/bench-lammps)
+  std::filesystem::path cache;   // prepared packings (empty: build/bench-cache)
+  std::vector<std::string> only; // case names to run (empty: all)
+  std::vector<std::string> overrides;  // extra --set table.key=value for every case
+  /// Progress lines (preparation, warm-up), to stderr by the caller; may be empty.
+  std::function<void(const std::string&)> log;
+};
+
+/// Wall time of the timed steps, split so that the parts add up to `total` [s].
+struct BenchBreakdown {
+  double total = 0.0;
+  double forces = 0.0;            // GranularSystem::operator()
+  double neighbor_check = 0.0;    // is_stale_for_next_step, every step
+  double neighbor_rebuild = 0.0;  // wrap + cell list + Verlet lists, when stale
+  double integration = 0.0;       // the stepper's vector updates + the energy account
+  double observables = 0.0;       // finite check, energies, profiles at every sample
+  double other = 0.0;             // total − the above: loop, clock reads
+};
+
+struct BenchResult {
+  std::string name;
+  std::int64_t N = 0;
+  double Lx = 0.0;
+  std::string law;
+  int threads = 1;
+  std::int64_t warmup = 0, steps = 0, samples = 0;
+  std::int64_t rebuilds = 0;     // neighbour-list rebuilds during the timed steps
+  double contacts_per_grain = 0.0;  // 2 × contacts / N at the last sample
+  double listed_pairs_per_grain = 0.0;  // Verlet-list pairs (grain + wall) / N, same time
+  double steps_per_second = 0.0;
+  double ns_per_grain_step = 0.0;
+  BenchBreakdown time;
+  std::filesystem::path prepared_file;
+  bool prepared_reused = false;
+  double prepare_seconds = 0.0;  // preparation (or reading it back)
+  double warmup_seconds = 0.0;
+};
+
+/// Runs the cases in order. Throws core::ConfigError for an unknown case name or bad option.
+[[nodiscard]] std::vector<BenchResult> run_bench(const BenchOptions& options);
+
+/// `--json`: {"version", "cases": [{"name", "N", "law", "threads", "steps_per_second",
+/// "ns_per_grain_step", "Lx", "steps", "warmup", "seconds", "samples", "rebuilds",
+/// "contacts_per_grain", "listed_pairs_per_grain", "fractions": {"forces", "neighbor_check",
+/// "neighbor_rebuild", "integration", "observables", "other"}, "prepared_file",
+/// "prepared_reused"}, …]}, the fractions of the timed wall time summing to 1.
+[[nodiscard]] std::string bench_json(const std::vector<BenchResult>& results);
+/// The same as a table, one line per case, with the breakdown in percent.
+[[nodiscard]] std::string bench_table(const std::vector<BenchResult>& results);
+
+}  // namespace dilatancy::dynamics

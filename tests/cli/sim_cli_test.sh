@@ -1,0 +1,137 @@
+#!/usr/bin/env bash
+# End-to-end checks of dilatancy-sim as a user meets it: bad scenes are refused with exit 2 and
+# one line naming the key, the value and what is allowed; the example scenes give their
+# analytic answers; the same seed gives bitwise the same file; a run killed (SIGKILL, SIGTERM)
+# and resumed ends bitwise identical to an uninterrupted one; prepared states are reused.
+# usage: sim_cli_test.sh PATH/TO/dilatancy-sim WORKDIR
+set -u
+tool=$1
+work=$2
+src=$(cd "$(dirname "$0")/../.." && pwd)
+rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
+passed=0
+failed=0
+py=/usr/bin/python3
+
+pass() { passed=$((passed + 1)); }
+fail() { failed=$((failed + 1)); echo "FAIL ($1)"; }
+check() { local what=$1; shift; if "$@"; then pass; else fail "$what"; fi; }
+
+expect_error() {  # expect_error "description" "fragment" args...
+  local what=$1 fragment=$2
+  shift 2
+  local err rc
+  err=$("$tool" "$@" 2>&1 >/dev/null)
+  rc=$?
+  if [ "$rc" -eq 2 ] && [[ "$err" == *"$fragment"* ]] && [ "$(printf '%s\n' "$err" | wc -l)" -eq 1 ]; then
+    pass
+  else
+    fail "$what: exit $rc, message: $err (wanted exit 2 and '$fragment')"
+  fi
+}
+
+# --- bad input --------------------------------------------------------------------------
+printf '[contact]\ngamm = 3\n' >misspelt.toml
+expect_error "misspelt key" "unknown key contact.gamm; did you mean contact.gamma?" run misspelt.toml --out x.h5
+printf '[contct]\ngamma = 3\n' >misspelt_table.toml
+expect_error "misspelt table" "did you mean [contact]?" run misspelt_table.toml --out x.h5
+expect_error "negative gamma" "--set contact.gamma = -1: expected a finite number >= 0" run --set contact.gamma=-1 --out x.h5
+expect_error "NaN dt" "--set integrator.dt = nan: expected a finite number > 0" run --set integrator.dt=nan --out x.h5
+expect_error "unknown --set table" "unknown table [shera]; did you mean [shear]?" run --set shera.U=3 --out x.h5
+expect_error "unknown --set key" "unknown key shear.V; did you mean shear.U?" run --set shear.V=3 --out x.h5
+expect_error "--set without =" "expected table.key=value" run --set shear.U --out x.h5
+expect_error "law typo" "contact.law = \"hook\": expected one of \"hooke\", \"hertz\" (did you mean \"hooke\"?)" run --set contact.law=hook --out x.h5
+expect_error "two damping forms" "give at most one of the three" run --set contact.gamma=3 --set contact.restitution=0.5 --out x.h5
+expect_error "restitution out of range" "--set contact.restitution = 1.5: expected a number in [0, 1]" run --set contact.restitution=1.5 --out x.h5
+expect_error "Hertz with restitution" "depend on the impact speed" run --set contact.law=hertz --set contact.restitution=0.5 --out x.h5
+printf '[grains]\nx = [1.0, 2.0]\ny = [1.0]\n[prepare]\nenabled = false\n[walls]\ntop = false\n' >lengths.toml
+expect_error "list lengths" "grains.y has 1 entries, grains.x 2: expected the same number" run lengths.toml --out x.h5
+printf '[grains]\nx = [1.0]\ny = [1.0]\n' >explicit_prepare.toml
+expect_error "explicit grains with preparation" "set prepare.enabled = false" run explicit_prepare.toml --out x.h5
+expect_error "missing --out" "--out RUN.h5 is required" run
+expect_error "missing scene" "no such configuration file" run nope.toml --out x.h5
+printf 'this is = = not toml\n' >broken.toml
+expect_error "broken TOML" "not valid TOML" run broken.toml --out x.h5
+expect_error "unknown command" "did you mean run?" rn
+check "no output left by refused runs" test ! -e x.h5 -a ! -e x.h5.partial
+
+# --- example scenes with analytic answers -------------------------------------------------
+"$tool" run "$src/examples/01_two_disk_collision/scene.toml" --out two.h5 --quiet >/dev/null
+check "two-disk run" test -s two.h5
+# e = 0.97548 (SPEC §7); the explicit dashpot's first-order error at dt = 1e-4 is ~1.1e-3.
+check "two-disk restitution" $py -c "
+import h5py, math
+v = h5py.File('two.h5')['particles/grains/velocity/value'][-1]
+zeta = 10 / (4 * math.sqrt(2e5 * 0.5)); e = math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2))
+assert abs(-v[0][0] - e) < 1.5e-3 and abs(v[1][0] - e) < 1.5e-3, (v, e)
+assert abs(v[0][0] + v[1][0]) < 1e-12  # momentum
+"
+"$tool" run "$src/examples/02_grain_on_floor/scene.toml" --out floor.h5 --quiet >/dev/null
+check "grain comes to rest on the floor" $py -c "
+import h5py
+f = h5py.File('floor.h5')
+assert f['observables/kinetic_energy/value'][-1] < 1e-12
+y = f['particles/grains/position/value'][-1][0][1]
+assert 1.0 < y < 2.5, y
+assert 'delta' not in f['observables']  # no piston, no dilation series
+"
+
+# --- regression answers, determinism, prepared-state reuse ----------------------------------
+check "regression answers" $py "$src/tests/regression/check.py" "$tool" "$work/regression"
+scene="$src/tests/regression/scenes/small_shear.toml"
+"$tool" run "$scene" --out a.h5 --json --quiet >a.json
+"$tool" run "$scene" --out b.h5 --json --quiet >b.json
+check "prepared state reused" $py -c "
+import json; a = json.load(open('a.json')); b = json.load(open('b.json'))
+assert b['prepared_reused'] and a['prepared_file'] == b['prepared_file'], (a, b)
+"
+cat >compare.py <<'PY'
+import sys, h5py
+a, b = h5py.File(sys.argv[1]), h5py.File(sys.argv[2])
+bad = []
+def visit(name, obj):
+    if isinstance(obj, h5py.Dataset):
+        if name not in b or obj[()].tobytes() != b[name][()].tobytes():
+            bad.append(name)
+a.visititems(visit)
+n = []
+a.visititems(lambda name, o: n.append(name) if isinstance(o, h5py.Dataset) else None)
+assert not bad and len(n) > 20, bad
+PY
+check "same seed, same build: bitwise identical datasets" $py compare.py a.h5 b.h5
+
+# --- kill and resume ----------------------------------------------------------------------
+long_args=(run "$scene" --quiet --set run.duration=40 --set run.checkpoint_interval=0.5)
+"$tool" "${long_args[@]}" --out ref.h5 >/dev/null
+kills=0
+for delay in 0.4 0.9 1.3; do
+  resume=()
+  [ -e cut.h5.checkpoint ] && resume=(--resume)
+  "$tool" "${long_args[@]}" --out cut.h5 "${resume[@]}" >/dev/null 2>&1 &
+  pid=$!
+  sleep "$delay"
+  kill -KILL "$pid" 2>/dev/null && kills=$((kills + 1))
+  wait "$pid" 2>/dev/null
+done
+check "some kills landed mid-run" test "$kills" -ge 1
+check "killed run has no complete-looking file" test ! -e cut.h5 -o -e cut.h5.partial -o "$kills" -eq 0
+"$tool" "${long_args[@]}" --out cut.h5 --resume >/dev/null
+check "resumed run complete" test -s cut.h5 -a ! -e cut.h5.partial -a ! -e cut.h5.checkpoint
+check "SIGKILL x$kills + resume: bitwise identical" $py compare.py ref.h5 cut.h5
+
+"$tool" "${long_args[@]}" --out term.h5 >/dev/null 2>&1 &
+pid=$!
+sleep 0.8
+kill -TERM "$pid"
+wait "$pid"
+rc=$?
+check "SIGTERM: exit 130 with a checkpoint" test "$rc" -eq 130 -a -e term.h5.checkpoint -a -e term.h5.partial -a ! -e term.h5
+"$tool" "${long_args[@]}" --out term.h5 --resume >/dev/null
+check "SIGTERM + resume: bitwise identical" $py compare.py ref.h5 term.h5
+check "a resumed file is refused for another scene" bash -c "
+  '$tool' run '$scene' --quiet --set run.duration=40 --set run.checkpoint_interval=0.5 --out other.h5 >/dev/null 2>&1 &
+  pid=\$!; sleep 0.5; kill -KILL \$pid; wait \$pid 2>/dev/null
+  '$tool' run '$scene' --quiet --set run.duration=40 --set shear.U=5 --out other.h5 --resume 2>&1 | grep -q 'written for another scene'"
+
+echo "sim CLI: $passed passed, $failed failed"
+[ "$failed" -eq 0 ]
