@@ -202,10 +202,10 @@ class BenchRun {
 std::vector<BenchCaseSpec> default_bench_cases() {
   // Timed steps: ~5 s each on one idle core of the 2-core VM of docs/performance.md.
   return {
-      {"n4000_hooke", 4000, 60.0, "hooke", 30000},
-      {"n4000_hertz", 4000, 60.0, "hertz", 25000},
-      {"n1000_hooke", 1000, 15.0, "hooke", 120000},
-      {"n16000_hooke", 16000, 240.0, "hooke", 6000},
+      {"n4000_hooke", 4000, 60.0, "hooke", 60000},
+      {"n4000_hertz", 4000, 60.0, "hertz", 50000},
+      {"n1000_hooke", 1000, 15.0, "hooke", 240000},
+      {"n16000_hooke", 16000, 240.0, "hooke", 12000},
   };
 }
 
