@@ -214,6 +214,8 @@ class ShearRun {
     const auto wall_start = std::chrono::steady_clock::now();
     const std::int64_t first_step = sim.step_count();
     last_progress_ = wall_start;
+    shear_started_ = wall_start;
+    shear_t0_ = sim.time();
     bool checkpoint_due = false;
     while (sim.step_count() < total_steps) {
       const std::int64_t next = sim.step_count() + 1;
@@ -368,12 +370,17 @@ class ShearRun {
     if (now - last_progress_ < std::chrono::milliseconds(500)) return;
     last_progress_ = now;
     const double T = scene_.run.duration;
-    if (phase == "shear")
-      std::fprintf(stderr, "\r  t = %.2f / %.6g (%.0f%%)  delta = %.4g  energy residual = %.3g     ", t, T,
-                   100.0 * t / T, figure, last_residual_);
-    else
+    if (phase == "shear") {
+      // Rates over the whole shear phase so far in this process: steady, and honest after a resume.
+      const double wall = std::chrono::duration<double>(now - shear_started_).count();
+      const double rate = wall > 0 ? (t - shear_t0_) / (scene_.integrator.dt * wall) : 0.0;
+      const double eta = rate > 0 ? (T - t) / scene_.integrator.dt / rate : 0.0;
+      std::fprintf(stderr, "\r  t = %.2f / %.6g (%.0f%%)  %.3g steps/s  ETA %.0f s  delta = %.4g  energy residual = %.3g   ",
+                   t, T, 100.0 * t / T, rate, eta, figure, last_residual_);
+    } else {
       std::fprintf(stderr, "\r  %.*s  t = %.2f  (%.4g)     ", static_cast<int>(phase.size()), phase.data(), t,
                    figure);
+    }
     std::fflush(stderr);
   }
 
@@ -383,6 +390,8 @@ class ShearRun {
   std::vector<double> window_;  // δ samples of the second half
   double last_residual_ = 0.0;
   std::chrono::steady_clock::time_point last_progress_{};
+  std::chrono::steady_clock::time_point shear_started_{};
+  double shear_t0_ = 0.0;
 };
 
 }  // namespace
