@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <optional>
 #include <variant>
 
@@ -105,9 +106,12 @@ class BenchRun {
     observables_seconds_ = 0.0;
     samples_ = 0;
     const std::uint64_t rebuilds_before = sim.neighbors().rebuild_count();
+    const std::clock_t cpu_start = std::clock();
     const auto start = clock::now();
     timed_steps(sim, profiles, steps);
     const double total = seconds_since(start);
+    const double cpu = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
+    r.cpu_use = total > 0.0 ? cpu / total : 0.0;
 
     const StepTiming& t = sim.timing();
     r.warmup = warmup;
@@ -258,7 +262,7 @@ std::string bench_json(const std::vector<BenchResult>& results) {
     const double total = t.total > 0 ? t.total : 1.0;
     j.begin_object().field("name", r.name).field("N", r.N).field("law", r.law).field("threads", r.threads);
     j.field("steps_per_second", r.steps_per_second).field("ns_per_grain_step", r.ns_per_grain_step);
-    j.field("Lx", r.Lx).field("steps", r.steps).field("warmup", r.warmup).field("seconds", t.total);
+    j.field("cpu_use", r.cpu_use).field("Lx", r.Lx).field("steps", r.steps).field("warmup", r.warmup).field("seconds", t.total);
     j.field("samples", r.samples).field("rebuilds", r.rebuilds);
     j.field("contacts_per_grain", r.contacts_per_grain).field("listed_pairs_per_grain", r.listed_pairs_per_grain);
     j.key("fractions").begin_object().field("forces", t.forces / total);
@@ -275,18 +279,18 @@ std::string bench_table(const std::vector<BenchResult>& results) {
   std::string out = "# dilatancy-sim " + std::string(core::build_info::version) +
                     " bench: sheared scene (U = 14, gamma' = 10 unless --set), 1 thread\n";
   char line[320];
-  std::snprintf(line, sizeof line, "%-13s %6s %6s %5s %7s %9s %9s %8s %7s | %6s %6s %6s %6s %6s %6s\n", "case",
-                "N", "law", "Lx", "steps", "steps/s", "ns/(N*st)", "rebuilds", "pairs/N", "forces", "nb-chk",
+  std::snprintf(line, sizeof line, "%-13s %6s %6s %5s %7s %9s %9s %4s %8s %7s | %6s %6s %6s %6s %6s %6s\n", "case",
+                "N", "law", "Lx", "steps", "steps/s", "ns/(N*st)", "cpu%", "rebuilds", "pairs/N", "forces", "nb-chk",
                 "nb-reb", "integr", "observ", "other");
   out += line;
   for (const auto& r : results) {
     const auto& t = r.time;
     const double pct = t.total > 0 ? 100.0 / t.total : 0.0;
     std::snprintf(line, sizeof line,
-                  "%-13s %6lld %6s %5.0f %7lld %9.0f %9.2f %8lld %7.2f | %5.1f%% %5.1f%% %5.1f%% %5.1f%% %5.1f%% "
+                  "%-13s %6lld %6s %5.0f %7lld %9.0f %9.2f %4.0f %8lld %7.2f | %5.1f%% %5.1f%% %5.1f%% %5.1f%% %5.1f%% "
                   "%5.1f%%\n",
                   r.name.c_str(), static_cast<long long>(r.N), r.law.c_str(), r.Lx, static_cast<long long>(r.steps),
-                  r.steps_per_second, r.ns_per_grain_step, static_cast<long long>(r.rebuilds),
+                  r.steps_per_second, r.ns_per_grain_step, 100.0 * r.cpu_use, static_cast<long long>(r.rebuilds),
                   r.listed_pairs_per_grain, t.forces * pct, t.neighbor_check * pct, t.neighbor_rebuild * pct,
                   t.integration * pct, t.observables * pct, t.other * pct);
     out += line;
@@ -295,7 +299,8 @@ std::string bench_table(const std::vector<BenchResult>& results) {
       "# breakdown: share of the timed wall time (sums to 100%); nb-chk/nb-reb: neighbour-list checks\n"
       "# (every step) and rebuilds; integr: the stepper's vector updates + energy account; observ: the\n"
       "# samples (every run.sample_dt: finite check, energies, profiles); other: the loop, clock reads;\n"
-      "# pairs/N: Verlet-list pairs (grain-grain + grain-wall) per grain at the end\n";
+      "# pairs/N: Verlet-list pairs (grain-grain + grain-wall) per grain at the end; cpu%: CPU time\n"
+      "# over wall time of the timed steps (below 100: descheduled by other load)\n";
   return out;
 }
 

@@ -61,6 +61,7 @@ struct BenchResult {
   double listed_pairs_per_grain = 0.0;  // Verlet-list pairs (grain + wall) / N, same time
   double steps_per_second = 0.0;
   double ns_per_grain_step = 0.0;
+  double cpu_use = 0.0;          // process CPU time / wall time of the timed steps (< 1: descheduled)
   BenchBreakdown time;
   std::filesystem::path prepared_file;
   bool prepared_reused = false;
@@ -72,7 +73,7 @@ struct BenchResult {
 [[nodiscard]] std::vector<BenchResult> run_bench(const BenchOptions& options);
 
 /// `--json`: {"version", "cases": [{"name", "N", "law", "threads", "steps_per_second",
-/// "ns_per_grain_step", "Lx", "steps", "warmup", "seconds", "samples", "rebuilds",
+/// "ns_per_grain_step", "cpu_use", "Lx", "steps", "warmup", "seconds", "samples", "rebuilds",
 /// "contacts_per_grain", "listed_pairs_per_grain", "fractions": {"forces", "neighbor_check",
 /// "neighbor_rebuild", "integration", "observables", "other"}, "prepared_file",
 /// "prepared_reused"}, …]}, the fractions of the timed wall time summing to 1.
