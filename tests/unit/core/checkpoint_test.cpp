@@ -53,7 +53,9 @@ bool same_bits(const Checkpoint& a, const Checkpoint& b) {
     return false;
   for (const auto& [key, values] : a.arrays) {
     const auto it = b.arrays.find(key);
-    if (it == b.arrays.end() || it->second.size() != values.size() ||
+    if (it == b.arrays.end() || it->second.size() != values.size()) return false;
+    // memcmp must not see the null data() of an empty vector (UBSan: nonnull argument).
+    if (!values.empty() &&
         std::memcmp(values.data(), it->second.data(), values.size() * sizeof(double)) != 0)
       return false;
   }
