@@ -70,6 +70,12 @@ Options parse(const std::string& command, core::CommandLine& cl) {
 
 int run(const Options& o, const std::string& command_line) {
   scene::SceneConfig scene = scene::load_scene(o.scene_file, o.overrides);
+  std::error_code ec;
+  if (o.resume && std::filesystem::exists(o.out, ec) &&
+      !std::filesystem::exists(o.out.string() + ".checkpoint", ec)) {
+    std::cout << o.out.string() << " is complete: nothing to resume\n";
+    return core::kOk;
+  }
   dynamics::install_stop_handlers();
   dynamics::RunOptions options;
   options.out = o.out;
@@ -113,7 +119,7 @@ int run(const Options& o, const std::string& command_line) {
                 s.dissipated, s.prepared_file.empty() ? "(none)" : s.prepared_file.string().c_str(),
                 s.prepared_reused ? " (reused)" : "");
   }
-  return s.interrupted ? 130 : core::kOk;
+  return s.interrupted ? core::kInterrupted : core::kOk;
 }
 
 // --- bench ---------------------------------------------------------------------------------
@@ -184,6 +190,9 @@ int main(int argc, char** argv) {
   } catch (const core::IoError& e) {
     std::cerr << "dilatancy-sim: " << e.what() << "\n";
     return core::kIo;
+  } catch (const core::Interrupted& e) {
+    std::cerr << "dilatancy-sim: " << e.what() << "\n";
+    return core::kInterrupted;
   } catch (const std::exception& e) {
     std::cerr << "dilatancy-sim: internal error: " << e.what() << "\n";
     return core::kFailure;

@@ -133,5 +133,20 @@ check "a resumed file is refused for another scene" bash -c "
   pid=\$!; sleep 0.5; kill -KILL \$pid; wait \$pid 2>/dev/null
   '$tool' run '$scene' --quiet --set run.duration=40 --set shear.U=5 --out other.h5 --resume 2>&1 | grep -q 'written for another scene'"
 
+before=$(stat -c %Y.%s ref.h5)
+check "--resume of a complete run does nothing" bash -c "'$tool' ${long_args[*]} --out ref.h5 --resume | grep -q 'nothing to resume'"
+check "... and leaves the file as it was" test "$(stat -c %Y.%s ref.h5)" = "$before"
+
+# SIGTERM during the preparation: exit 130 with a message, nothing that looks complete.
+"$tool" run "$scene" --quiet --set run.seed=77 --out prep_term.h5 >/dev/null 2>prep_term.err &
+pid=$!
+sleep 0.5
+kill -TERM "$pid"
+wait "$pid"
+rc=$?
+check "SIGTERM in the preparation: exit 130" test "$rc" -eq 130
+check "... says so" grep -q "interrupted during the preparation" prep_term.err
+check "... leaves no run file" test ! -e prep_term.h5
+
 echo "sim CLI: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]

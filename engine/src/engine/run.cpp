@@ -219,7 +219,7 @@ class ShearRun {
     bool checkpoint_due = false;
     while (sim.step_count() < total_steps) {
       const std::int64_t next = sim.step_count() + 1;
-      const bool stop = g_stop_signal.load() != 0;
+      const bool stop = stop_requested();
       checkpoint_due = next % checkpoint_every == 0 || next == total_steps || stop;
       sim.system().capture_acceleration(checkpoint_due);
       sim.step();
@@ -395,6 +395,8 @@ class ShearRun {
 };
 
 }  // namespace
+
+bool stop_requested() noexcept { return g_stop_signal.load() != 0; }
 
 void install_stop_handlers() {
   std::signal(SIGINT, on_stop_signal);

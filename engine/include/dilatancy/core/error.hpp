@@ -26,6 +26,13 @@ class IoError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-enum ExitCode : int { kOk = 0, kFailure = 1, kBadInput = 2, kNumerical = 3, kIo = 4 };
+/// The user asked the run to stop (SIGINT/SIGTERM) at a moment with nothing to keep, e.g.
+/// during the preparation, which starts again next time. Exit code 130.
+class Interrupted : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+enum ExitCode : int { kOk = 0, kFailure = 1, kBadInput = 2, kNumerical = 3, kIo = 4, kInterrupted = 130 };
 
 }  // namespace dilatancy::core

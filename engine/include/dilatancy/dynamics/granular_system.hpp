@@ -117,7 +117,7 @@ class GranularSystem {
           s.piston_free ? (totals.piston_force_y - s.piston_load) / s.piston_mass - s.g -
                               drag_ * Y_dot
                         : 0.0;
-      totals.drag_power += drag_ * s.piston_mass * Y_dot * Y_dot;
+      if (s.piston_free) totals.drag_power += drag_ * s.piston_mass * Y_dot * Y_dot;
     }
 
     const double inverse_mass = 1.0 / s.grains.mass;

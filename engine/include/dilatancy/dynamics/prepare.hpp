@@ -74,4 +74,7 @@ void save_prepared(const std::filesystem::path& file, const std::string& key,
 /// Progress of a long phase: (phase name, simulated time, a figure to show).
 using ProgressCallback = std::function<void(std::string_view, double, double)>;
 
+/// True once SIGINT/SIGTERM arrived (see run.hpp install_stop_handlers).
+[[nodiscard]] bool stop_requested() noexcept;
+
 }  // namespace dilatancy::dynamics

@@ -80,8 +80,10 @@ PreparedState run_preparation(const scene::SceneConfig& s, const SceneGeometry& 
       mean_force = held / static_cast<double>(window_steps);
       if (mean_force >= target) break;
     }
-    if (sim.step_count() % (100 * check_every) == 0 && progress)
-      progress("prepare: compressing", sim.time(), q[iy]);
+    if (sim.step_count() % (100 * check_every) == 0) {
+      if (progress) progress("prepare: compressing", sim.time(), q[iy]);
+      if (stop_requested()) throw core::Interrupted("interrupted during the preparation (nothing kept; it starts again next time)");
+    }
     if (sim.time() > cfg.max_time || !std::isfinite(force))
       throw core::NumericalError("prepare: the contact force on the piston (mean " +
                                  format_double(mean_force) + ") did not reach P0*Lx = " +
@@ -119,6 +121,7 @@ PreparedState run_preparation(const scene::SceneConfig& s, const SceneGeometry& 
         piston_speed < cfg.rest_piston_speed)
       break;
     if (checks % 100 == 0 && progress) progress("prepare: settling", sim.time(), kinetic);
+    if (stop_requested()) throw core::Interrupted("interrupted during the preparation (nothing kept; it starts again next time)");
     if (sim.time() > cfg.max_time)
       throw core::NumericalError(
           "prepare: not at rest after prepare.max_time = " + format_double(cfg.max_time) +
