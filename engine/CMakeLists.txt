@@ -13,7 +13,8 @@ add_library(dilatancy_core STATIC
   src/atomic_output.cpp
   src/run_file.cpp
   src/checkpoint.cpp
-  src/plot.cpp)
+  src/plot.cpp
+  src/tool_main.cpp)
 add_library(dilatancy::core ALIAS dilatancy_core)
 target_include_directories(dilatancy_core PUBLIC
   ${CMAKE_CURRENT_SOURCE_DIR}/include
@@ -29,6 +30,9 @@ add_library(dilatancy_engine STATIC ${engine_sources})
 add_library(dilatancy::engine ALIAS dilatancy_engine)
 target_include_directories(dilatancy_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dilatancy_engine PUBLIC dilatancy::core Boost::headers Eigen3::Eigen)
+# SUNDIALS for the CVODE piston (piston/cvode_piston.hpp); private: no SUNDIALS header is public.
+target_link_libraries(dilatancy_engine PRIVATE SUNDIALS::cvode SUNDIALS::nvecserial
+  SUNDIALS::sunlinsoldense SUNDIALS::sunmatrixdense)
 
 add_executable(dilatancy-sim apps/dilatancy_sim.cpp)
 target_link_libraries(dilatancy-sim PRIVATE dilatancy::engine)

@@ -1,8 +1,14 @@
 # fitting/: data reduction and NLopt fits (issues 6 and 7), namespace dilatancy::fit.
-add_library(dilatancy_fit STATIC src/fit_info.cpp)
+add_library(dilatancy_fit STATIC
+  src/steady_state.cpp
+  src/spectrum.cpp
+  src/dilated_layer.cpp
+  src/reduction.cpp)
 add_library(dilatancy::fit ALIAS dilatancy_fit)
 target_include_directories(dilatancy_fit PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(dilatancy_fit PUBLIC dilatancy::core dilatancy::reduced PRIVATE NLopt::nlopt)
+# Eigen: its FFT module (unsupported/Eigen/FFT, the kissfft backend) for Welch and C(t).
+target_link_libraries(dilatancy_fit PUBLIC dilatancy::core dilatancy::reduced
+  PRIVATE NLopt::nlopt Eigen3::Eigen)
 
 add_executable(dilatancy-fit apps/dilatancy_fit.cpp)
 target_link_libraries(dilatancy-fit PRIVATE dilatancy::fit)

@@ -24,6 +24,10 @@ target_compile_definitions(reduced_unit_tests PRIVATE
   DILATANCY_MODEL_TOOL="$<TARGET_FILE:dilatancy-model>")
 add_dependencies(reduced_unit_tests dilatancy-model)
 
+file(GLOB fit_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/fit/*.cpp)
+set(DILATANCY_TEST_LIBS dilatancy::fit)
+dilatancy_test_suite(fit_unit_tests unit ${fit_tests})
+
 # End-to-end checks of the command-line tools (bad input, JSON, files written).
 add_test(NAME cli.model_end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/model_cli_test.sh $<TARGET_FILE:dilatancy-model>
@@ -46,3 +50,9 @@ add_test(NAME cli.sim_end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sim_cli_test.sh $<TARGET_FILE:dilatancy-sim>
           ${CMAKE_CURRENT_BINARY_DIR}/sim_cli_work)
 set_tests_properties(cli.sim_end_to_end PROPERTIES LABELS unit TIMEOUT 600)
+
+# dilatancy-fit reduce on a real small run (made with dilatancy-sim, a few seconds).
+add_test(NAME cli.fit_end_to_end
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/fit_cli_test.sh $<TARGET_FILE:dilatancy-fit>
+          $<TARGET_FILE:dilatancy-sim> ${CMAKE_CURRENT_BINARY_DIR}/fit_cli_work)
+set_tests_properties(cli.fit_end_to_end PROPERTIES LABELS unit TIMEOUT 300)

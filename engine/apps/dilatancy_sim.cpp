@@ -13,6 +13,7 @@
 #include "dilatancy/core/command_line.hpp"
 #include "dilatancy/core/error.hpp"
 #include "dilatancy/core/json_writer.hpp"
+#include "dilatancy/core/tool_main.hpp"
 #include "dilatancy/dynamics/bench.hpp"
 #include "dilatancy/dynamics/run.hpp"
 
@@ -152,49 +153,15 @@ int bench(core::CommandLine& cl) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::string command = argc > 1 ? argv[1] : "--help";
-  if (command == "--help" || command == "-h" || command == "help") {
-    std::cout << kUsage;
-    return core::kOk;
-  }
-  if (command == "--version") {
-    std::cout << "dilatancy-sim " << core::build_info::version << " (" << core::build_info::git_hash << ")\n";
-    return core::kOk;
-  }
-  try {
-    if (command != "run" && command != "describe" && command != "bench") {
-      const std::string near = core::nearest_key(command, {"run", "describe", "bench"});
-      throw core::ConfigError("unknown command '" + command + "'" +
-                              (near.empty() ? "" : "; did you mean " + near + "?") + " (commands: run describe bench)");
-    }
-    core::CommandLine cl(argc, argv, 2);
-    if (cl.take_switch("--help")) {
-      std::cout << kUsage;
-      return core::kOk;
-    }
+  const core::ToolInfo tool{"dilatancy-sim", kUsage, {"run", "describe", "bench"}};
+  return core::run_tool(argc, argv, tool, [&](const std::string& command, core::CommandLine& cl) {
     if (command == "bench") return bench(cl);
     const Options o = parse(command, cl);
-    const std::string command_line = core::joined_command_line(argc, argv);
     if (command == "describe") {
       scene::SceneConfig scene = scene::load_scene(o.scene_file, o.overrides);
       std::cout << dynamics::describe_scene(scene);
-      return core::kOk;
+      return static_cast<int>(core::kOk);
     }
-    return run(o, command_line);
-  } catch (const core::ConfigError& e) {
-    std::cerr << "dilatancy-sim: " << e.what() << "\n";
-    return core::kBadInput;
-  } catch (const core::NumericalError& e) {
-    std::cerr << "dilatancy-sim: " << e.what() << "\n";
-    return core::kNumerical;
-  } catch (const core::IoError& e) {
-    std::cerr << "dilatancy-sim: " << e.what() << "\n";
-    return core::kIo;
-  } catch (const core::Interrupted& e) {
-    std::cerr << "dilatancy-sim: " << e.what() << "\n";
-    return core::kInterrupted;
-  } catch (const std::exception& e) {
-    std::cerr << "dilatancy-sim: internal error: " << e.what() << "\n";
-    return core::kFailure;
-  }
+    return run(o, core::joined_command_line(argc, argv));
+  });
 }

@@ -37,24 +37,9 @@ bool CommandLine::take_switch(std::string_view name) {
 }
 
 std::optional<std::string> CommandLine::find_option(std::string_view name) {
-  std::optional<std::string> value;
-  for (std::size_t i = 0; i < args_.size(); ++i) {
-    auto& a = args_[i];
-    if (a.used) continue;
-    if (a.text == name) {
-      if (i + 1 >= args_.size() || args_[i + 1].used)
-        throw ConfigError(std::string(name) + ": missing value");
-      a.used = true;
-      args_[i + 1].used = true;
-      value = args_[i + 1].text;  // the last occurrence wins, as in most tools
-      ++i;
-    } else if (a.text.size() > name.size() && a.text.compare(0, name.size(), name) == 0 &&
-               a.text[name.size()] == '=') {
-      a.used = true;
-      value = a.text.substr(name.size() + 1);
-    }
-  }
-  return value;
+  std::vector<std::string> values = take_all(name);
+  if (values.empty()) return std::nullopt;
+  return values.back();  // the last occurrence wins, as in most tools
 }
 
 std::optional<std::string> CommandLine::take_option(std::string_view name) {

@@ -1,25 +1,209 @@
-// dilatancy-fit: data reduction and NLopt fits. Until they land it says so and exits 2
-// for any command, rather than pretending to run.
+// dilatancy-fit: data reduction of run files (issue 6); the NLopt fits (issue 7) are not here yet.
+//   reduce RUN.h5 [options]      steady <delta> +- error, S(f), <f>, F, x, the dilated layer
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
 #include <iostream>
-#include <string_view>
+#include <optional>
+#include <string>
+#include <vector>
 
 #include "dilatancy/core/build_info.hpp"
+#include "dilatancy/core/command_line.hpp"
 #include "dilatancy/core/error.hpp"
-#include "dilatancy/fit/fit_info.hpp"
+#include "dilatancy/core/fields.hpp"
+#include "dilatancy/core/json_writer.hpp"
+#include "dilatancy/core/tool_main.hpp"
+#include "dilatancy/fit/reduction.hpp"
+#include "dilatancy/io/plot.hpp"
+#include "dilatancy/io/run_file.hpp"
+
+namespace {
+
+using namespace dilatancy;
+
+constexpr const char* kUsage = R"(usage: dilatancy-fit reduce RUN.h5 [options]
+
+Reduces one run file of dilatancy-sim (SPEC §3, docs/reduction.md) and writes the results into
+it as the group /reduction:
+  steady state   end of the transient by MSER-5 (or --transient T); <delta> over t >= T with a
+                 block-averaging error bar, cross-checked by tau_int (Sokal window); N_eff
+  spectrum       one-sided Welch PSD of delta(t) - <delta> (Hann, --welch-segments 8,
+                 --welch-overlap 0.5); f_peak; <f> over (0, f_max] and at f_max/2, f_max/4
+  scaling        F = <f>/gamma, x = sqrt(g/sigma)/gamma, gamma = the run's contact gamma'
+  dilated layer  the flowing layer v_x(y) >= --layer-threshold * U under the piston: its
+                 thickness, its mean phi, the bulk phi below it
+A file that already holds /reduction made with the same options is not recomputed: the stored
+results are printed. Different options are refused unless --force, which recomputes and
+replaces /reduction.
+
+options:
+  --transient T        end of the transient [time] (default: MSER-5)
+  --rel-error 0.05     warn when error/|<delta>| is larger ("run too short")
+  --min-effective 20   warn when the steady part is worth fewer effective samples
+  --f-max F            upper end of <f>'s integral [1/time] (default: Nyquist)
+  --welch-segments 8  --welch-overlap 0.5  --layer-threshold 0.1
+  --force              recompute and replace an existing /reduction
+  --allow-incomplete   reduce a run without complete = 1 (or NAME.partial); nothing is written
+  --plot               draw RUN.reduction.png: delta(t), S(f) with <f>, the profiles
+
+Not yet here: the NLopt fits of F(x), C1, C2 (issue 7) and sweeps/collect (issue 6).
+  --json               print one JSON object instead of the text
+exit codes: 0 ok, 2 bad input (file, flag, incomplete run), 3 numerical, 4 I/O
+)";
+
+struct Settings {
+  fit::ReductionOptions options;
+  std::filesystem::path run;
+  bool json = false, force = false, allow_incomplete = false, plot = false;
+  std::string command_line;
+};
+
+Settings load_settings(core::CommandLine& cl) {
+  Settings s;
+  s.json = cl.take_switch("--json");
+  s.force = cl.take_switch("--force");
+  s.allow_incomplete = cl.take_switch("--allow-incomplete");
+  s.plot = cl.take_switch("--plot");
+  std::vector<std::string> known{"--json", "--force", "--allow-incomplete", "--plot", "--help"};
+  const core::FieldList fields = core::fields_of(s.options);
+  cl.apply(fields);
+  for (const auto& f : fields) {
+    known.push_back("--" + std::string(f.key));
+    known.push_back(core::flag_for_key(f.key));
+  }
+  const std::vector<std::string> files = cl.take_positionals();
+  cl.require_all_consumed(known);
+  if (files.size() != 1)
+    throw core::ConfigError("reduce takes one run file; got " + std::to_string(files.size()) +
+                            " (usage: dilatancy-fit reduce RUN.h5 [options])");
+  s.run = files.front();
+  if (s.plot && s.allow_incomplete)
+    throw core::ConfigError("--plot with --allow-incomplete: the picture is drawn from /reduction, "
+                            "which is not written into an incomplete run");
+  return s;
+}
+
+/// Four significant digits: the text output is for reading; --json has every bit.
+std::string num(double v) {
+  if (!std::isfinite(v)) return "undefined";
+  char text[32];
+  std::snprintf(text, sizeof text, "%.4g", v);
+  return text;
+}
+
+std::filesystem::path picture_for(const std::filesystem::path& run) {
+  std::filesystem::path png = run;
+  return png.replace_extension(".reduction.png");
+}
+
+void print_text(const Settings& s, const fit::ReductionSummary& r, const std::string& status,
+                const std::optional<std::filesystem::path>& picture) {
+  auto v = [&r](std::string_view k) { return num(r.at(k)); };
+  std::cout << "dilatancy-fit reduce " << s.run.string() << ": " << status << "\n"
+            << "  steady state   t >= " << v("transient_end") << " (" << r.transient_method << "), "
+            << v("steady_samples") << " samples over " << v("steady_duration") << " time\n"
+            << "  <delta>        " << v("mean_delta") << " +- " << v("mean_delta_error")
+            << " sigma1   (block averaging: " << v("blocks") << " blocks of " << v("block_length")
+            << " time; from tau_int: +- " << v("mean_delta_error_tau") << ")\n"
+            << "                 tau_int = " << v("tau_int") << " +- " << v("tau_int_error")
+            << " time (Sokal window " << v("sokal_window") << "), N_eff = " << v("n_effective")
+            << "\n"
+            << "  spectrum       Welch: " << v("welch_segment_count") << " Hann segments of "
+            << v("welch_segment_length") << " samples, resolution " << v("f_resolution")
+            << ", Nyquist " << v("f_nyquist") << "\n"
+            << "                 f_peak = " << v("f_peak") << "   <f> = " << v("f_mean")
+            << " (f_max = " << v("f_max") << "),  " << v("f_mean_at_half_fmax") << " at f_max/2,  "
+            << v("f_mean_at_quarter_fmax") << " at f_max/4\n"
+            << "  scaling        gamma = " << v("gamma") << "   F = <f>/gamma = " << v("F")
+            << "   x = sqrt(g/sigma)/gamma = " << v("x") << "\n"
+            << "  dilated layer  v_x >= threshold U: y in [" << v("dilated_layer_bottom") << ", "
+            << v("dilated_layer_top") << "], thickness " << v("dilated_layer_thickness")
+            << " sigma1, phi = " << v("dilated_layer_phi") << " (bulk below: " << v("bulk_phi")
+            << "), T = " << v("dilated_layer_temperature") << "\n";
+  if (r.warnings.empty()) std::cout << "  warnings: none\n";
+  else {
+    std::cout << "  warnings:\n";
+    for (const auto& w : r.warnings) std::cout << "    - " << w << "\n";
+  }
+  std::cout << "  options: " << r.options << "\n";
+  if (picture) std::cout << "  picture: " << picture->string() << "\n";
+}
+
+void print_json(const fit::ReductionSummary& r, const std::filesystem::path& file, bool stored,
+                bool written, bool replaced, const std::optional<std::filesystem::path>& picture) {
+  core::JsonWriter j;
+  j.begin_object();
+  for (const auto& s : r.scalars) j.field(s.name, s.value);
+  j.field("transient_method", r.transient_method);
+  j.key("warnings").begin_array();
+  for (const auto& w : r.warnings) j.value(w);
+  j.end_array();
+  j.field("options", r.options).field("tool_version", r.tool_version);
+  j.field("file", file.string()).field("stored", stored).field("written", written);
+  j.field("replaced", replaced);
+  if (picture) j.field("picture", picture->string());
+  std::cout << j.end_object().str();
+}
+
+int run_reduce(Settings& s) {
+  std::filesystem::path path;
+  bool complete = false;
+  std::optional<fit::ReductionSummary> stored;
+  fit::RunData run;
+  {
+    const io::H5File file = io::open_run_for_reading(s.run, s.allow_incomplete);
+    path = file.path();
+    const io::H5Group root = file.root();
+    complete = root.has_attribute("complete") && root.read_int64_attribute("complete") == 1;
+    stored = fit::read_summary(file);
+    const std::string wanted = fit::options_text(s.options);
+    if (stored && !s.force && stored->options != wanted)
+      throw core::ConfigError(path.string() + " already holds /reduction made with options '" +
+                              stored->options + "'; these are '" + wanted +
+                              "': pass --force to replace it");
+    if (!stored || s.force) run = fit::read_run(file);
+  }
+  fit::ReductionSummary summary;
+  bool from_file = false, written = false;
+  std::string status;
+  if (stored && !s.force) {
+    summary = *stored;
+    from_file = true;
+    status = "already reduced with these options by dilatancy-fit " + summary.tool_version +
+             "; printing the stored /reduction (--force recomputes)";
+  } else {
+    const fit::Reduction r = fit::reduce(run, s.options);
+    summary = fit::summarize(run, r, s.options);
+    if (complete) {
+      fit::write_reduction(path, run, r, s.options, s.command_line);
+      written = true;
+      status = stored ? "reduced; replaced the earlier /reduction (--force)"
+                      : "reduced; results written to /reduction";
+    } else {
+      summary.warnings.push_back("incomplete run (--allow-incomplete): the results are not "
+                                 "written into the file, which may still be growing");
+      status = "reduced an incomplete run; nothing written";
+    }
+  }
+  std::optional<std::filesystem::path> picture;
+  if (s.plot) {
+    picture = picture_for(path);
+    io::run_plot_script("fitting/plots/reduction.py", {path.string(), picture->string()});
+  }
+  if (s.json) print_json(summary, path, from_file, written, written && stored.has_value(), picture);
+  else print_text(s, summary, status, picture);
+  return core::kOk;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
-  using namespace dilatancy;
-  const std::string_view command = argc > 1 ? argv[1] : "--help";
-  if (command == "--version") {
-    std::cout << "dilatancy-fit " << core::build_info::version << " (" << core::build_info::git_hash
-              << ")\n";
-    return core::kOk;
-  }
-  if (command == "--help" || command == "-h") {
-    std::cout << "usage: dilatancy-fit fit TABLE.h5 --out FIT.h5   (not available yet)\n"
-              << "note: " << fit::capability_summary() << "\n";
-    return core::kOk;
-  }
-  std::cerr << "dilatancy-fit: '" << command << "': " << fit::capability_summary() << "\n";
-  return core::kBadInput;
+  const core::ToolInfo tool{"dilatancy-fit", kUsage, {"reduce"}};
+  return core::run_tool(argc, argv, tool, [&](const std::string&, core::CommandLine& cl) {
+    Settings s = load_settings(cl);
+    s.command_line = core::joined_command_line(argc, argv);
+    return run_reduce(s);
+  });
 }

@@ -14,6 +14,7 @@
 #include "dilatancy/core/error.hpp"
 #include "dilatancy/core/fields.hpp"
 #include "dilatancy/core/json_writer.hpp"
+#include "dilatancy/core/tool_main.hpp"
 #include "dilatancy/io/plot.hpp"
 #include "dilatancy/io/toml_document.hpp"
 #include "dilatancy/reduced/phase_diagram.hpp"
@@ -358,30 +359,8 @@ int run_bench(Settings& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::string command = argc > 1 ? argv[1] : "--help";
-  if (command == "--help" || command == "-h" || command == "help") {
-    std::cout << kUsage;
-    return core::kOk;
-  }
-  if (command == "--version") {
-    std::cout << "dilatancy-model " << core::build_info::version << " ("
-              << core::build_info::git_hash << ")\n";
-    return core::kOk;
-  }
-  try {
-    const std::vector<std::string> commands{"point", "scan", "phase", "universal", "bench"};
-    if (std::find(commands.begin(), commands.end(), command) == commands.end()) {
-      std::vector<std::string_view> names(commands.begin(), commands.end());
-      const std::string near = core::nearest_key(command, names);
-      throw core::ConfigError("unknown command '" + command + "'" +
-                              (near.empty() ? "" : "; did you mean " + near + "?") +
-                              " (commands: point scan phase universal bench)");
-    }
-    core::CommandLine cl(argc, argv, 2);
-    if (cl.take_switch("--help")) {
-      std::cout << kUsage;
-      return core::kOk;
-    }
+  const core::ToolInfo tool{"dilatancy-model", kUsage, {"point", "scan", "phase", "universal", "bench"}};
+  return core::run_tool(argc, argv, tool, [&](const std::string& command, core::CommandLine& cl) {
     Settings s = load_settings(command, cl);
     s.command_line = core::joined_command_line(argc, argv);
     if (command == "point") return run_point(s);
@@ -389,17 +368,5 @@ int main(int argc, char** argv) {
     if (command == "phase") return run_phase(s);
     if (command == "universal") return run_universal(s);
     return run_bench(s);
-  } catch (const core::ConfigError& e) {
-    std::cerr << "dilatancy-model: " << e.what() << "\n";
-    return core::kBadInput;
-  } catch (const core::NumericalError& e) {
-    std::cerr << "dilatancy-model: " << e.what() << "\n";
-    return core::kNumerical;
-  } catch (const core::IoError& e) {
-    std::cerr << "dilatancy-model: " << e.what() << "\n";
-    return core::kIo;
-  } catch (const std::exception& e) {
-    std::cerr << "dilatancy-model: internal error: " << e.what() << "\n";
-    return core::kFailure;
-  }
+  });
 }
