@@ -10,27 +10,8 @@ set -u
 tool=$1
 sim=$2
 work=$3
+source "$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/lib.sh"
 rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
-passed=0
-failed=0
-py=/usr/bin/python3
-
-pass() { passed=$((passed + 1)); }
-fail() { failed=$((failed + 1)); echo "FAIL ($1)"; }
-check() { local what=$1; shift; if "$@"; then pass; else fail "$what"; fi; }
-
-expect_error() {  # expect_error "description" "fragment" args...
-  local what=$1 fragment=$2
-  shift 2
-  local err rc
-  err=$("$tool" "$@" 2>&1 >/dev/null)
-  rc=$?
-  if [ "$rc" -eq 2 ] && [[ "$err" == *"$fragment"* ]] && [ "$(printf '%s\n' "$err" | wc -l)" -eq 1 ]; then
-    pass
-  else
-    fail "$what: exit $rc, message: $err (wanted exit 2 and '$fragment')"
-  fi
-}
 
 "$sim" run --out run.h5 --set grains.N=300 --set box.Lx=8 --set run.duration=20 --quiet \
   >sim.log 2>&1 || { echo "FAIL (dilatancy-sim could not make the test run): $(cat sim.log)"; exit 1; }
@@ -128,5 +109,4 @@ check "--plot reuses the stored reduction" grep -q "already reduced" plot.txt
 check "PNG written" $py -c "assert open('run.reduction.png', 'rb').read(8) == b'\x89PNG\r\n\x1a\n'"
 check "no partial PNG left" test ! -e run.reduction.png.partial
 
-echo "fit_cli_test: $passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+finish "fit_cli_test"

@@ -6,40 +6,8 @@
 set -u
 tool=$1
 work=$2
+source "$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/lib.sh"
 rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
-passed=0
-failed=0
-
-expect_error() {  # expect_error "description" "message fragment" args...
-  local what=$1 fragment=$2
-  shift 2
-  local err rc
-  err=$("$tool" "$@" 2>&1 >/dev/null)
-  rc=$?
-  if [ "$rc" -eq 2 ] && [[ "$err" == *"$fragment"* ]] && [ "$(printf '%s\n' "$err" | wc -l)" -eq 1 ]; then
-    passed=$((passed + 1))
-  else
-    failed=$((failed + 1))
-    echo "FAIL ($what): exit $rc, message: $err (wanted exit 2 and '$fragment')"
-  fi
-}
-
-expect_ok() {  # expect_ok "description" args...
-  local what=$1
-  shift
-  if "$tool" "$@" >"$work/out.txt" 2>"$work/err.txt"; then
-    passed=$((passed + 1))
-  else
-    failed=$((failed + 1))
-    echo "FAIL ($what): exit $?: $(cat "$work/err.txt")"
-  fi
-}
-
-check() {  # check "description" command...
-  local what=$1
-  shift
-  if "$@"; then passed=$((passed + 1)); else failed=$((failed + 1)); echo "FAIL ($what)"; fi
-}
 
 expect_error "negative C1" "--C1 = -1: expected a finite number > 0" point --C1 -1
 expect_error "NaN phi" "--phi = nan: expected a number in (0, 1]" point --phi nan
@@ -114,5 +82,4 @@ check "paper example is the default" /usr/bin/python3 -c "import json; d=json.lo
 expect_ok "example flipped_c2.toml" point --config "$examples/flipped_c2.toml" --json
 check "flipped example flips c2" grep -q '"c2":-1.942' out.txt
 
-echo "model CLI: $passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+finish "model CLI"

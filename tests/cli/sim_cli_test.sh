@@ -8,27 +8,8 @@ set -u
 tool=$1
 work=$2
 src=$(cd "$(dirname "$0")/../.." && pwd)
+source "$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/lib.sh"
 rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
-passed=0
-failed=0
-py=/usr/bin/python3
-
-pass() { passed=$((passed + 1)); }
-fail() { failed=$((failed + 1)); echo "FAIL ($1)"; }
-check() { local what=$1; shift; if "$@"; then pass; else fail "$what"; fi; }
-
-expect_error() {  # expect_error "description" "fragment" args...
-  local what=$1 fragment=$2
-  shift 2
-  local err rc
-  err=$("$tool" "$@" 2>&1 >/dev/null)
-  rc=$?
-  if [ "$rc" -eq 2 ] && [[ "$err" == *"$fragment"* ]] && [ "$(printf '%s\n' "$err" | wc -l)" -eq 1 ]; then
-    pass
-  else
-    fail "$what: exit $rc, message: $err (wanted exit 2 and '$fragment')"
-  fi
-}
 
 # --- bad input --------------------------------------------------------------------------
 printf '[contact]\ngamm = 3\n' >misspelt.toml
@@ -148,5 +129,4 @@ check "SIGTERM in the preparation: exit 130" test "$rc" -eq 130
 check "... says so" grep -q "interrupted during the preparation" prep_term.err
 check "... leaves no run file" test ! -e prep_term.h5
 
-echo "sim CLI: $passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+finish "sim CLI"
