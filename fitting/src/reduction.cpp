@@ -152,7 +152,10 @@ RunData read_run(const io::H5File& file) {
   r.g = section_attribute(parameters, "gravity", "g", 1.0);
   r.U = section_attribute(parameters, "shear", "U", 0.0);
   r.wall_band = 0.5 * section_attribute(parameters, "walls", "d_max", 2.0);
-  r.profile_start = section_attribute(parameters, "run", "profile_start", 0.0);
+  // The engine records the effective start (run.profile_start may be left to its default,
+  // half the duration); older files only have the scene key.
+  r.profile_start = attribute_or(obs, "profile_start",
+                                 section_attribute(parameters, "run", "profile_start", 0.0));
   return r;
 }
 

@@ -167,6 +167,7 @@ class ShearRun {
     const auto checkpoint_every =
         std::max<long long>(sample_every, std::llround(scene_.run.checkpoint_interval / dt));
     const std::int64_t average_from = total_steps / 2;
+    const double profile_start = scene_.run.profile_start.value_or(0.5 * scene_.run.duration);
 
     observe::ProfileAccumulator profiles(
         scene_.run.profile_bins, profile_top(geometry, sim.positions()), geometry.box.Lx);
@@ -205,6 +206,7 @@ class ShearRun {
     }
     file->set_grains(geometry.grains.radius, geometry.grains.species);
     file->set_summary("rest_height", rest_height);
+    file->set_summary("profile_start", profile_start);
     const Series series = add_series(*file, geometry.has_piston());
     if (!checkpoint) {
       sample(*file, series, sim, energy0, rest_height);
@@ -228,7 +230,7 @@ class ShearRun {
         require_finite(sim.positions(), sim.velocities(), n, step, sim.time());
         const double delta = sample(*file, series, sim, energy0, rest_height);
         if (step > average_from) window_.push_back(delta);
-        if (sim.time() >= scene_.run.profile_start) profiles.add(sim.positions(), sim.velocities(), geometry);
+        if (sim.time() >= profile_start) profiles.add(sim.positions(), sim.velocities(), geometry);
         if (step % snapshot_every == 0 || step == total_steps) snapshot(*file, sim);
         if (options_.progress) progress_line("shear", sim.time(), delta);
       }

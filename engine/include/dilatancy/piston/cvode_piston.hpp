@@ -205,11 +205,13 @@ struct PistonState {
 /// set_state() or set_parameters().
 enum class RestartPolicy { every_advance, keep_history };
 
-/// CVODE settings. Defaults: rtol = 1e-8 is the SPEC-level accuracy of the closed-form test
-/// (the damped oscillator to ~1e-7 relative); atol_y = 1e-12 σ1 is 1e-8 of a typical overlap
-/// (1e-4 σ1) — the error CVODE controls is the piston's displacement since Y_ref, so atol
-/// dominates and must be set in absolute units; atol_y_dot = 1e-10 σ1/τ likewise against the
-/// piston's speeds of 1e-3…1 σ1/τ. The cost per advance is measured in docs/numerics.md.
+/// CVODE settings. Each advance's local error is held to ~rtol |y| + atol, so over N advances
+/// the error relative to the piston's oscillation grows to at most ~1.5 N rtol (measured 3e-6
+/// after 500 and 2000 advances of the closed-form oscillator at the defaults). Defaults:
+/// rtol = 1e-8; atol_y = 1e-12 σ1, 1e-8 of a typical overlap (1e-4 σ1) — CVODE's first
+/// component is the displacement since Y_ref, so atol, in absolute units, dominates it;
+/// atol_y_dot = 1e-10 σ1/τ against the piston's speeds of 1e-3…1 σ1/τ. Tighter atol costs
+/// up to 2× more steps for little gain; the sweep is in docs/numerics.md.
 struct CvodeOptions {
   double rtol = 1e-8;
   double atol_y = 1e-12;      // [σ1]

@@ -176,7 +176,7 @@ struct RunConfig {
   double checkpoint_interval = 10.0; // complete state, atomically
   std::int64_t seed = 1;
   std::int64_t profile_bins = 100;
-  double profile_start = 0.0;        // profiles are averaged over t ≥ this
+  std::optional<double> profile_start;  // profiles are averaged over t ≥ this (default: T/2)
 };
 template <class F>
 void describe(RunConfig& c, F&& field) {
@@ -188,7 +188,9 @@ void describe(RunConfig& c, F&& field) {
   field("seed", c.seed, "random seed (insertion, walls)", core::Bound{0.0, 9.2e18, false, false,
         "an integer >= 0"});
   field("profile_bins", c.profile_bins, "number of bins of the y profiles", core::Bound{1.0, 1e6, false, false, "an integer in [1, 10^6]"});
-  field("profile_start", c.profile_start, "time from which profiles are averaged", bounds::non_negative);
+  field("profile_start", c.profile_start,
+        "time from which profiles are averaged (default: half the duration, past the transient)",
+        bounds::non_negative);
 }
 
 struct SceneConfig {
