@@ -114,6 +114,19 @@ check "a resumed file is refused for another scene" bash -c "
   pid=\$!; sleep 0.5; kill -KILL \$pid; wait \$pid 2>/dev/null
   '$tool' run '$scene' --quiet --set run.duration=40 --set shear.U=5 --out other.h5 --resume 2>&1 | grep -q 'written for another scene'"
 
+# The SUNDIALS piston: runs, and a run killed and resumed stays bitwise identical (its state
+# is (t, Y, Ydot) alone, restarted every step).
+cv_args=(run "$scene" --quiet --set piston.integrator=sundials --set run.duration=6 --set run.checkpoint_interval=0.25)
+"$tool" "${cv_args[@]}" --out cv_ref.h5 >/dev/null
+check "SUNDIALS piston run complete" test -s cv_ref.h5
+"$tool" "${cv_args[@]}" --out cv_cut.h5 >/dev/null 2>&1 &
+pid=$!
+sleep 0.6
+kill -KILL "$pid" 2>/dev/null
+wait "$pid" 2>/dev/null
+"$tool" "${cv_args[@]}" --out cv_cut.h5 --resume >/dev/null
+check "SUNDIALS piston: SIGKILL + resume bitwise identical" $py compare.py cv_ref.h5 cv_cut.h5
+
 before=$(stat -c %Y.%s ref.h5)
 check "--resume of a complete run does nothing" bash -c "'$tool' ${long_args[*]} --out ref.h5 --resume | grep -q 'nothing to resume'"
 check "... and leaves the file as it was" test "$(stat -c %Y.%s ref.h5)" = "$before"

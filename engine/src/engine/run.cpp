@@ -204,6 +204,8 @@ class ShearRun {
       sim.rebuild_neighbors();
       energy0 = observe::energies(sim.positions(), sim.velocities(), sim.geometry(), law_, sim.neighbors()).total();
     }
+    // Built here, after a resume has restored (t, Y, Ẏ): that state is all the solver needs.
+    if (scene_.piston.integrator == "sundials") sim.use_cvode_piston();
     file->set_grains(geometry.grains.radius, geometry.grains.species);
     file->set_summary("rest_height", rest_height);
     file->set_summary("profile_start", profile_start);

@@ -51,7 +51,11 @@ void validate(SceneConfig& s) {
   require_choice("contact.law", s.contact.law, {"hooke", "hertz"});
   require_choice("integrator.stepper", s.integrator.stepper, {"half_step_verlet", "velocity_verlet"});
   require_choice("piston.motion", s.piston.motion, {"free", "fixed"});
-  require_choice("piston.integrator", s.piston.integrator, {"explicit"});
+  require_choice("piston.integrator", s.piston.integrator, {"explicit", "sundials"});
+  if (s.piston.integrator == "sundials")
+    require(s.walls.top && s.piston.motion == "free",
+            "piston.integrator = \"sundials\" needs a free piston (walls.top = true, "
+            "piston.motion = \"free\")");
 
   const auto& c = s.contact;
   const int damping_forms = (c.gamma ? 1 : 0) + (c.restitution ? 1 : 0) + (c.damping_ratio ? 1 : 0);

@@ -113,11 +113,12 @@ class GranularSystem {
       totals.power_drive = -U * totals.piston_force_x;
       totals.power_load = -s.piston_load * Y_dot;
       a[s.piston_x_index()] = 0.0;  // Ẋ = U is prescribed
+      const bool integrated_here = s.piston_free && !s.piston_external;
       a[s.piston_y_index()] =
-          s.piston_free ? (totals.piston_force_y - s.piston_load) / s.piston_mass - s.g -
-                              drag_ * Y_dot
-                        : 0.0;
-      if (s.piston_free) totals.drag_power += drag_ * s.piston_mass * Y_dot * Y_dot;
+          integrated_here ? (totals.piston_force_y - s.piston_load) / s.piston_mass - s.g -
+                                drag_ * Y_dot
+                          : 0.0;
+      if (integrated_here) totals.drag_power += drag_ * s.piston_mass * Y_dot * Y_dot;
     }
 
     const double inverse_mass = 1.0 / s.grains.mass;

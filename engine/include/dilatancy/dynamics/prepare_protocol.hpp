@@ -101,8 +101,8 @@ PreparedState run_preparation(const scene::SceneConfig& s, const SceneGeometry& 
   // 3a: the column falls onto the packing with the mild drag (the strong one would make it
   // sink at its terminal speed g/η), until the piston has come to a halt; 3b: the strong drag
   // drains what is left.
-  sim.system().set_drag(cfg.compress_drag);
-  sim.forces_changed();
+  if (s.piston.integrator == "sundials") sim.use_cvode_piston();  // a light piston: see numerics.md
+  sim.set_drag(cfg.compress_drag);
   const double settle_start = sim.time();
   bool draining = false;
   for (std::int64_t checks = 1;; ++checks) {
@@ -111,8 +111,7 @@ PreparedState run_preparation(const scene::SceneConfig& s, const SceneGeometry& 
     const double piston_speed = std::abs(sim.velocities()[iy]);
     if (!draining && sim.time() - settle_start > 1.0 && piston_speed < kHaltedPistonSpeed) {
       draining = true;
-      sim.system().set_drag(cfg.settle_drag);
-      sim.forces_changed();
+      sim.set_drag(cfg.settle_drag);
     }
     if (!std::isfinite(kinetic) || !std::isfinite(sim.positions()[iy]))
       throw core::NumericalError("prepare: non-finite state while settling at t = " +

@@ -21,6 +21,7 @@ struct SceneGeometry {
   scene::WallRow bottom;       // empty: no bottom wall
   scene::WallRow top;          // empty: no piston
   bool piston_free = true;     // false: held at its Y (prescribed motion only)
+  bool piston_external = false;  // Y integrated outside the system (SUNDIALS piston): a_Y = 0 here
   double piston_mass = 100.0;  // M [m]
   double piston_load = 0.0;    // P·Lx, downward [m g]
   double g = 1.0;              // gravity on grains and piston, along −y

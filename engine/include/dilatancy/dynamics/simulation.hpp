@@ -10,10 +10,14 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <memory>
+#include <optional>
 #include <utility>
 
+#include "dilatancy/core/error.hpp"
 #include "dilatancy/dynamics/granular_system.hpp"
 #include "dilatancy/neighbor/verlet_list.hpp"
+#include "dilatancy/piston/cvode_piston.hpp"
 
 namespace dilatancy::dynamics {
 
@@ -105,6 +109,15 @@ class Simulation {
     } else if constexpr (Timing::enabled) {
       timing_.neighbor_check += StepTiming::seconds(t_start, StepTiming::clock::now());
     }
+    // SUNDIALS piston (partitioned, docs/numerics.md): CVODE takes Y over the step with the
+    // grains frozen at its start; the stepper then drifts Y at exactly (Y_{n+1} − Y_n)/Δt, so
+    // the grains see the new piston line and the load's work is exact, and Ẏ is CVODE's.
+    std::optional<piston::PistonState> piston_next;
+    if (cvode_) {
+      const piston::TopRowForce<Law> force(geometry_, system_.law(), neighbors_, q_, v_);
+      piston_next = cvode_->advance(t_ + dt_, force);
+      v_[geometry_.piston_y_index()] = (piston_next->y - Y) / dt_;
+    }
     [[maybe_unused]] const auto t_step = stamp();
     if constexpr (Timing::enabled) {
       stepper_.do_step(TimedSystem<GranularSystem<Law>>{&system_, &timing_},
@@ -113,6 +126,10 @@ class Simulation {
       stepper_.do_step(std::ref(system_), std::make_pair(std::ref(q_), std::ref(v_)), t_, dt_);
     }
     [[maybe_unused]] const auto t_stepped = stamp();
+    if (piston_next) {
+      q_[geometry_.piston_y_index()] = piston_next->y;
+      v_[geometry_.piston_y_index()] = piston_next->y_dot;
+    }
     ++step_;
     // From the step count, not by summing dt: no drift, and the same t after a resume.
     t_ = t0_ + static_cast<double>(step_ - step0_) * dt_;
@@ -152,6 +169,34 @@ class Simulation {
     t_ = t0_ + static_cast<double>(step_ - step0_) * dt_;
   }
 
+  /// Integrates the piston's Y with SUNDIALS CVODE from now on (piston.integrator = "sundials").
+  /// Needs a free piston; the solver is created once, here, from the current (t, Y, Ẏ). With
+  /// the restart-per-step policy that state is all a checkpoint needs, so after a resume call
+  /// this again and the run continues bitwise as it would have.
+  void use_cvode_piston(const piston::CvodeOptions& options = {}) {
+    if (!geometry_.has_piston() || !geometry_.piston_free)
+      throw core::ConfigError("piston.integrator = \"sundials\" needs a free piston "
+                              "(walls.top = true, piston.motion = \"free\")");
+    geometry_.piston_external = true;
+    const std::size_t iy = geometry_.piston_y_index();
+    cvode_ = std::make_unique<piston::CvodePiston>(
+        piston::PistonParameters{geometry_.piston_mass, geometry_.piston_load, geometry_.g,
+                                 system_.drag()},
+        piston::PistonState{t_, q_[iy], v_[iy]}, options);
+    // No stepper reset: after a resume the stepper holds the checkpoint's acceleration, whose
+    // piston entry is already 0 (the system leaves an external piston alone); a phase change
+    // that needs a reset makes it itself (set_drag, forces_changed).
+  }
+  [[nodiscard]] bool uses_cvode_piston() const noexcept { return cvode_ != nullptr; }
+
+  /// The global drag η on grains and piston (preparation), kept in step with the CVODE piston.
+  void set_drag(double drag) {
+    system_.set_drag(drag);
+    if (cvode_)
+      cvode_->set_parameters({geometry_.piston_mass, geometry_.piston_load, geometry_.g, drag});
+    stepper_.reset();
+  }
+
   /// After changing gravity, load, drag, piston motion or velocities outside the stepper.
   void forces_changed() { stepper_.reset(); }
   /// Resume: the stepper's stored acceleration from a checkpoint.
@@ -189,6 +234,7 @@ class Simulation {
   GranularSystem<Law> system_;
   Stepper stepper_;
   state::Coords q_, v_;
+  std::unique_ptr<piston::CvodePiston> cvode_;  // only for piston.integrator = "sundials"
   double dt_;
   double t0_;
   std::int64_t step0_;

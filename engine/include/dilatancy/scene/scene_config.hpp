@@ -74,7 +74,7 @@ struct PistonConfig {
   double M = 100.0;                    // [m]
   double P = 10.0;                     // force per length [m g / σ1]... per unit Lx
   std::string motion = "free";         // "free" (integrated in y) or "fixed" (held at Y0)
-  std::string integrator = "explicit"; // "explicit" (SUNDIALS: issue 4)
+  std::string integrator = "explicit"; // "explicit" (in the grains' vector) or "sundials" (CVODE)
   std::optional<double> Y0;            // initial height [σ1]; default: from the preparation
 };
 template <class F>
@@ -82,7 +82,8 @@ void describe(PistonConfig& c, F&& field) {
   field("M", c.M, "piston mass M [m]", bounds::positive);
   field("P", c.P, "pressure P: the load is P*Lx + M*g", bounds::non_negative);
   field("motion", c.motion, "\"free\" (y integrated) or \"fixed\" (held at Y0)");
-  field("integrator", c.integrator, "piston integrator: \"explicit\"");
+  field("integrator", c.integrator,
+        "piston integrator: \"explicit\" or \"sundials\" (CVODE BDF, for light pistons; shear phase)");
   field("Y0", c.Y0, "initial piston height [sigma1] (default: from the preparation)",
         bounds::positive);
 }
