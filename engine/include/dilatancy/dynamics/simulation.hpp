@@ -114,6 +114,10 @@ class Simulation {
     // the grains see the new piston line and the load's work is exact, and Ẏ is CVODE's.
     std::optional<piston::PistonState> piston_next;
     if (cvode_) {
+      // Each sub-step starts from the engine's own (t, Y, Ẏ): t from the step count, not from
+      // CVODE's previous stop time (t + Δt summed), so a resumed run, whose t comes from the
+      // step count too, repeats the same sub-steps bit for bit.
+      cvode_->set_state({t_, Y, v_[geometry_.piston_y_index()]});
       const piston::TopRowForce<Law> force(geometry_, system_.law(), neighbors_, q_, v_);
       piston_next = cvode_->advance(t_ + dt_, force);
       v_[geometry_.piston_y_index()] = (piston_next->y - Y) / dt_;
