@@ -24,6 +24,19 @@ void silence_hdf5_once() {
 
 Handle owned(hid_t id, Handle::Closer close) { return Handle(id, close); }
 
+/// A 1-D numeric attribute (replacing one of the same name); an empty list is a null
+/// dataspace, which HDF5 allows where a zero-length simple one is refused.
+template <class T>
+bool array_attribute(hid_t object, const std::string& name, const T* data, std::size_t size,
+                     hid_t file_type, hid_t memory_type) {
+  const hsize_t count = size;
+  Handle space(count == 0 ? H5Screate(H5S_NULL) : H5Screate_simple(1, &count, nullptr), H5Sclose);
+  if (H5Aexists(object, name.c_str()) > 0) H5Adelete(object, name.c_str());
+  Handle attr(H5Acreate2(object, name.c_str(), file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+              H5Aclose);
+  return attr.valid() && (count == 0 || H5Awrite(attr.get(), memory_type, data) >= 0);
+}
+
 }  // namespace
 
 Handle& Handle::operator=(Handle&& o) noexcept {
@@ -218,14 +231,8 @@ void H5Group::attribute(std::string_view name, double value) const {
 }
 
 void H5Group::attribute(std::string_view name, std::span<const double> values) const {
-  const std::string n(name);
-  const hsize_t count = values.size();
-  Handle space(count == 0 ? H5Screate(H5S_NULL) : H5Screate_simple(1, &count, nullptr), H5Sclose);
-  if (H5Aexists(group_.get(), n.c_str()) > 0) H5Adelete(group_.get(), n.c_str());
-  Handle attr(H5Acreate2(group_.get(), n.c_str(), H5T_IEEE_F64LE, space.get(), H5P_DEFAULT,
-                         H5P_DEFAULT),
-              H5Aclose);
-  if (!attr.valid() || (count > 0 && H5Awrite(attr.get(), H5T_NATIVE_DOUBLE, values.data()) < 0))
+  if (!array_attribute(group_.get(), std::string(name), values.data(), values.size(),
+                       H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE))
     fail("cannot write attribute", name);
 }
 
@@ -459,14 +466,8 @@ std::vector<std::string> H5Group::member_names() const {
 }
 
 void H5Group::attribute(std::string_view name, std::span<const std::int64_t> values) const {
-  const std::string n(name);
-  const hsize_t count = values.size();
-  Handle space(H5Screate_simple(1, &count, nullptr), H5Sclose);
-  if (H5Aexists(group_.get(), n.c_str()) > 0) H5Adelete(group_.get(), n.c_str());
-  Handle attr(H5Acreate2(group_.get(), n.c_str(), H5T_STD_I64LE, space.get(), H5P_DEFAULT,
-                         H5P_DEFAULT),
-              H5Aclose);
-  if (!attr.valid() || H5Awrite(attr.get(), H5T_NATIVE_INT64, values.data()) < 0)
+  if (!array_attribute(group_.get(), std::string(name), values.data(), values.size(),
+                       H5T_STD_I64LE, H5T_NATIVE_INT64))
     fail("cannot write attribute", name);
 }
 
