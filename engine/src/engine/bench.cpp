@@ -15,6 +15,7 @@
 #include "dilatancy/core/json_writer.hpp"
 #include "dilatancy/dynamics/half_step_verlet.hpp"
 #include "dilatancy/dynamics/prepare_protocol.hpp"
+#include "dilatancy/dynamics/stability.hpp"
 #include "dilatancy/dynamics/simulation.hpp"
 #include "dilatancy/observe/energy.hpp"
 #include "dilatancy/observe/profiles.hpp"
@@ -72,7 +73,8 @@ class BenchRun {
             last = clock::now();
             log("  " + std::string(phase) + " t = " + format_double(std::round(t * 100) / 100) + " (" +
                 format_double(figure) + ")");
-          });
+          },
+          check_stability(scene_).decision);
       save_prepared(file, key, *prepared, geometry);
     }
     r.prepare_seconds = seconds_since(prepare_start);

@@ -78,12 +78,12 @@ struct CvodePiston::Callbacks {
   static CvodePiston& self(void* user_data) noexcept { return *static_cast<CvodePiston*>(user_data); }
 
   /// The ODE in CVODE's variables:  u̇ = Ẏ,  Ÿ = (F(Y_ref + u, Ẏ) − P Lx)/M − g − η Ẏ.
-  static int rhs(sunrealtype /*t*/, N_Vector y, N_Vector y_dot, void* user_data) noexcept {
+  static int rhs(sunrealtype t, N_Vector y, N_Vector y_dot, void* user_data) noexcept {
     CvodePiston& me = self(user_data);
     try {
       const sunrealtype* s = N_VGetArrayPointer(y);
       sunrealtype* f = N_VGetArrayPointer(y_dot);
-      const ForceSample F = me.force_->evaluate(me.y_ref_ + s[0], s[1]);
+      const ForceSample F = me.force_->evaluate(t, me.y_ref_ + s[0], s[1]);
       if (!std::isfinite(F.force)) {
         std::string message = "CvodePiston: contact force on the piston is ";
         message.append(num(F.force)).append(" at Y = ").append(num(me.y_ref_ + s[0]));
@@ -101,13 +101,13 @@ struct CvodePiston::Callbacks {
   }
 
   /// J = ∂(u̇, Ÿ)/∂(u, Ẏ) = [[0, 1], [F_Y / M, F_Ẏ / M − η]], column-major dense storage.
-  static int jacobian(sunrealtype /*t*/, N_Vector y, N_Vector /*f_y*/, SUNMatrix J,
+  static int jacobian(sunrealtype t, N_Vector y, N_Vector /*f_y*/, SUNMatrix J,
                       void* user_data, N_Vector /*tmp1*/, N_Vector /*tmp2*/,
                       N_Vector /*tmp3*/) noexcept {
     CvodePiston& me = self(user_data);
     try {
       const sunrealtype* s = N_VGetArrayPointer(y);
-      const ForceSample F = me.force_->evaluate(me.y_ref_ + s[0], s[1]);
+      const ForceSample F = me.force_->evaluate(t, me.y_ref_ + s[0], s[1]);
       const PistonParameters& p = me.parameters_;
       sunrealtype* column0 = SUNDenseMatrix_Column(J, 0);
       sunrealtype* column1 = SUNDenseMatrix_Column(J, 1);

@@ -13,11 +13,11 @@
 #include <variant>
 
 #include "dilatancy/contact/any_law.hpp"
-#include "dilatancy/contact/pair_class.hpp"
 #include "dilatancy/core/error.hpp"
 #include "dilatancy/core/json_writer.hpp"
 #include "dilatancy/dynamics/half_step_verlet.hpp"
 #include "dilatancy/dynamics/prepare_protocol.hpp"
+#include "dilatancy/dynamics/stability.hpp"
 #include "dilatancy/io/checkpoint.hpp"
 #include "dilatancy/io/run_file.hpp"
 #include "dilatancy/observe/energy.hpp"
@@ -63,6 +63,33 @@ void require_finite(const state::Coords& q, const state::Coords& v, std::size_t 
   }
 }
 
+/// Figures in messages: four significant digits.
+std::string short_number(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.4g", v);
+  return text;
+}
+
+/// Text as TOML comment lines ("# " before each line).
+std::string commented(const std::string& text) {
+  std::string out;
+  std::size_t start = 0;
+  while (start < text.size()) {
+    const std::size_t end = text.find('\n', start);
+    out.append("# ").append(text, start, end == std::string::npos ? std::string::npos : end - start).append("\n");
+    if (end == std::string::npos) break;
+    start = end + 1;
+  }
+  return out;
+}
+
+/// The resolved scene as TOML and its stability report as comments; the `gamma' = ` line is
+/// read back by the reduction (fitting/src/reduction.cpp) when contact.gamma is left unset.
+std::string scene_with_report(scene::SceneConfig& scene, const StabilityReport& report) {
+  return scene::to_toml(scene) + "# derived (SPEC §6-7, dynamics/stability.hpp), gamma' = " +
+         format_double(scene::resolved_gamma(scene)) + "\n" + commented(stability_text(report));
+}
+
 /// Block-averaged mean and standard error of x over `blocks` equal blocks.
 std::pair<double, double> block_mean(const std::vector<double>& x, int blocks) {
   if (x.empty()) return {0.0, 0.0};
@@ -90,8 +117,10 @@ struct Series {
 template <contact::NormalLaw Law, class Stepper>
 class ShearRun {
  public:
-  ShearRun(scene::SceneConfig& scene, const RunOptions& options, Law law)
-      : scene_(scene), options_(options), law_(law) {}
+  /// `start`: the stability check of the scene before any packing exists (geometric z), already
+  /// enforced; the shear phase is checked again on its starting packing (measured z).
+  ShearRun(scene::SceneConfig& scene, const RunOptions& options, Law law, StabilityReport start)
+      : scene_(scene), options_(options), law_(law), report_(std::move(start)) {}
 
   RunSummary run() {
     RunSummary summary;
@@ -100,7 +129,6 @@ class ShearRun {
     SceneGeometry geometry = build_geometry(scene_, random);
     summary.grains = static_cast<std::int64_t>(geometry.grain_count());
     summary.has_piston = geometry.has_piston();
-    const double dt = scene_.integrator.dt;
     const std::size_t n = geometry.grain_count();
 
     const std::filesystem::path ckpt_file = checkpoint_path(options_.out);
@@ -137,7 +165,8 @@ class ShearRun {
       if (!prepared) {
         prepared = run_preparation<Law, Stepper>(
             scene_, geometry, law_, insert_grains(geometry, scene_.prepare.insert_area_fraction, random),
-            [this](std::string_view phase, double t, double figure) { progress_line(phase, t, figure); });
+            [this](std::string_view phase, double t, double figure) { progress_line(phase, t, figure); },
+            report_.decision);
         prepared->file = file;
         save_prepared(file, key, *prepared, geometry);
       }
@@ -159,6 +188,14 @@ class ShearRun {
       if (!geometry.piston_free) v[geometry.piston_y_index()] = 0.0;
     }
     summary.rest_height = rest_height;
+
+    // The shear phase's numerics, from the packing it starts with.
+    report_ = check_stability(scene_, max_coordination(q, geometry));
+    const double dt = report_.decision.step;
+    dt_ = dt;
+    summary.substeps = report_.decision.substeps;
+    summary.piston_integrator = report_.decision.piston_integrator;
+    summary.stability_warnings = report_.decision.warnings;
 
     Simulation<Law, Stepper> sim(geometry, law_, dt, scene_.integrator.skin, q, v);
     const auto total_steps = std::llround(scene_.run.duration / dt);
@@ -196,16 +233,28 @@ class ShearRun {
       io::RunHeader header;
       header.command_line = options_.command_line;
       header.seed = scene_.run.seed;
-      header.scene_toml = describe_scene(scene_);  // TOML, with the derived numbers as comments
+      header.scene_toml = scene_with_report(scene_, report_);
       scene::for_each_table(scene_, [&](std::string_view name, const core::FieldList& fields) {
         header.parameters.push_back({std::string(name), fields});
       });
-      file.emplace(io::RunFile::create(options_.out, header));
+      for (auto& c : report_.classes) header.parameters.push_back({"stability_" + c.name, core::fields_of(c)});
+      header.parameters.push_back({"stability_piston", core::fields_of(report_.piston)});
+      header.parameters.push_back({"stability_decision", core::fields_of(report_.decision)});
       sim.rebuild_neighbors();
-      energy0 = observe::energies(sim.positions(), sim.velocities(), sim.geometry(), law_, sim.neighbors()).total();
+      const observe::Energies e0 =
+          observe::energies(sim.positions(), sim.velocities(), sim.geometry(), law_, sim.neighbors());
+      // Before any file exists: a starting state beyond the overlap limit is bad input.
+      if (e0.max_overlap > scene_.integrator.max_overlap)
+        throw core::ConfigError(
+            "the starting state overlaps: grain " + std::to_string(e0.max_overlap_grain) + " overlaps by " +
+            short_number(e0.max_overlap) + " of the smaller diameter, beyond integrator.max_overlap = " +
+            short_number(scene_.integrator.max_overlap) +
+            (scene_.grains.x.empty() ? std::string(" (check piston.Y0)") : std::string(" (check grains.x, grains.y)")));
+      energy0 = e0.total();
+      file.emplace(io::RunFile::create(options_.out, header));
     }
     // Built here, after a resume has restored (t, Y, Ẏ): that state is all the solver needs.
-    if (scene_.piston.integrator == "sundials") sim.use_cvode_piston();
+    if (report_.decision.piston_integrator == "sundials") sim.use_cvode_piston();
     file->set_grains(geometry.grains.radius, geometry.grains.species);
     file->set_summary("rest_height", rest_height);
     file->set_summary("profile_start", profile_start);
@@ -252,6 +301,7 @@ class ShearRun {
     summary.energy_residual = e_end.total() - energy0 - sim.account().net_input();
     summary.dissipated = sim.account().dissipated_grain_grain + sim.account().dissipated_grain_wall +
                          sim.account().dissipated_drag;
+    summary.work_in = sim.account().work_drive + sim.account().work_load;
     summary.final_time = sim.time();
     summary.steps = sim.step_count();
     summary.wall_seconds = wall;
@@ -311,6 +361,7 @@ class ShearRun {
     const std::int64_t step = sim.step_count();
     const double t = sim.time();
     const observe::Energies e = observe::energies(sim.positions(), sim.velocities(), g, law_, sim.neighbors());
+    require_overlap_below_limit(e, step, t);
     const ForceTotals& ft = sim.system().last_totals();
     const EnergyAccount& acc = sim.account();
     const double Y = g.has_piston() ? sim.positions()[g.piston_y_index()] : 0.0;
@@ -338,9 +389,22 @@ class ShearRun {
     return delta;
   }
 
+  /// The SPEC §6 guard: an overlap beyond integrator.max_overlap means the disks are passing
+  /// through each other; stop before it is written (the last checkpoint stays intact).
+  void require_overlap_below_limit(const observe::Energies& e, std::int64_t step, double t) const {
+    if (e.max_overlap <= scene_.integrator.max_overlap) return;
+    throw NumericalError("overlap " + short_number(e.max_overlap) + " of the smaller diameter at grain " +
+                         std::to_string(e.max_overlap_grain) + ", step " + std::to_string(step) + ", t = " +
+                         short_number(t) + ": beyond integrator.max_overlap = " +
+                         short_number(scene_.integrator.max_overlap) +
+                         " (dilatancy-sim check shows the expected overlaps; lower shear.U or piston.P, raise "
+                         "contact.k, or fix the starting positions); the last checkpoint is intact");
+  }
+
   void snapshot(io::RunFile& f, const Simulation<Law, Stepper>& sim) {
     const auto& g = sim.geometry();
     const std::size_t n = g.grain_count();
+    if (n == 0) return;  // nothing to draw: a scene of walls only
     const std::span<const double> q(sim.positions().data(), 2 * n), v(sim.velocities().data(), 2 * n);
     const double top = g.has_piston() ? sim.positions()[g.piston_y_index()] : 0.0;
     const double edges[2] = {g.box.Lx, top};
@@ -377,8 +441,8 @@ class ShearRun {
     if (phase == "shear") {
       // Rates over the whole shear phase so far in this process: steady, and honest after a resume.
       const double wall = std::chrono::duration<double>(now - shear_started_).count();
-      const double rate = wall > 0 ? (t - shear_t0_) / (scene_.integrator.dt * wall) : 0.0;
-      const double eta = rate > 0 ? (T - t) / scene_.integrator.dt / rate : 0.0;
+      const double rate = wall > 0 ? (t - shear_t0_) / (dt_ * wall) : 0.0;
+      const double eta = rate > 0 ? (T - t) / dt_ / rate : 0.0;
       std::fprintf(stderr, "\r  t = %.2f / %.6g (%.0f%%)  %.3g steps/s  ETA %.0f s  delta = %.4g  energy residual = %.3g   ",
                    t, T, 100.0 * t / T, rate, eta, figure, last_residual_);
     } else {
@@ -391,6 +455,8 @@ class ShearRun {
   scene::SceneConfig& scene_;
   const RunOptions& options_;
   Law law_;
+  StabilityReport report_;
+  double dt_ = 0.0;             // the step taken: integrator.dt / sub-steps
   std::vector<double> window_;  // δ samples of the second half
   double last_residual_ = 0.0;
   std::chrono::steady_clock::time_point last_progress_{};
@@ -412,50 +478,17 @@ RunSummary run_scene(scene::SceneConfig& scene, const RunOptions& options) {
       contact::make_law(scene.contact.law, scene.contact.k, scene::resolved_gamma(scene),
                         scene.contact.clip_attraction);
   const AnyStepper stepper = make_stepper(scene.integrator.stepper);
+  StabilityReport report = check_stability(scene);
+  enforce(report, options.force);
   return std::visit(
       [&](const auto& l, const auto& s) {
         using Law = std::decay_t<decltype(l)>;
         using Stepper = std::decay_t<decltype(s)>;
-        return ShearRun<Law, Stepper>(scene, options, l).run();
+        return ShearRun<Law, Stepper>(scene, options, l, report).run();
       },
       law, stepper);
 }
 
-std::string describe_scene(scene::SceneConfig& scene) {
-  std::string out = scene::to_toml(scene);
-  const double gamma = scene::resolved_gamma(scene);
-  const double m = scene.grains.mass, dt = scene.integrator.dt;
-  out += "# derived (SPEC §6-7), gamma' = " + format_double(gamma) + "\n";
-  char line[256];
-  std::snprintf(line, sizeof line, "# %-14s %10s %10s %10s %12s %10s %12s\n", "pair class", "m_eff", "zeta",
-                "e", "t_c", "t_c/dt", "dt/dt_crit");
-  out += line;
-  struct Class {
-    const char* name;
-    double m_eff;
-  };
-  const Class classes[] = {{"grain-grain", contact::effective_mass(m, m)},
-                           {"grain-wall", m},
-                           {"grain-piston", contact::effective_mass(m, scene.piston.M)}};
-  for (const auto& c : classes) {
-    if (scene.contact.law == "hooke") {
-      const contact::PairClass p{c.m_eff, scene.contact.k, gamma};
-      const double e = scene.contact.clip_attraction ? p.clipped_restitution() : p.restitution();
-      const double t_c = scene.contact.clip_attraction ? p.clipped_contact_time() : p.contact_time();
-      std::snprintf(line, sizeof line, "# %-14s %10.4g %10.4g %10.4g %12.4g %10.4g %12.4g\n", c.name, c.m_eff,
-                    p.damping_ratio(), e, t_c, t_c / dt, dt / p.critical_time_step());
-    } else {
-      // Hertz: e and t_c depend on the impact speed; quoted at v0 = 1 for two small grains.
-      const contact::Hertz h{scene.contact.k, gamma};
-      const double r = 0.25 * scene.grains.sigma1;
-      const double e = contact::hertz_restitution(h, r, c.m_eff, 1.0);
-      const double t_c = contact::hertz_contact_time(h, r, c.m_eff, 1.0);
-      std::snprintf(line, sizeof line, "# %-14s %10.4g %10s %10.4g %12.4g %10.4g %12s\n", c.name, c.m_eff, "-", e,
-                    t_c, t_c / dt, "-");
-    }
-    out += line;
-  }
-  return out;
-}
+std::string describe_scene(scene::SceneConfig& scene) { return scene_with_report(scene, check_stability(scene)); }
 
 }  // namespace dilatancy::dynamics

@@ -51,7 +51,7 @@ void validate(SceneConfig& s) {
   require_choice("contact.law", s.contact.law, {"hooke", "hertz"});
   require_choice("integrator.stepper", s.integrator.stepper, {"half_step_verlet", "velocity_verlet"});
   require_choice("piston.motion", s.piston.motion, {"free", "fixed"});
-  require_choice("piston.integrator", s.piston.integrator, {"explicit", "sundials"});
+  require_choice("piston.integrator", s.piston.integrator, {"auto", "explicit", "sundials"});
   if (s.piston.integrator == "sundials")
     require(s.walls.top && s.piston.motion == "free",
             "piston.integrator = \"sundials\" needs a free piston (walls.top = true, "
@@ -92,6 +92,13 @@ void validate(SceneConfig& s) {
   if (w.top && !s.prepare.enabled)
     require(s.piston.Y0.has_value(), "walls.top = true and prepare.enabled = false: piston.Y0 (the "
                                      "piston's starting height) is needed");
+  if (grain_count(s) == 0) {
+    require(!s.prepare.enabled, "grains.N = 0 with prepare.enabled = true: there is nothing to "
+                                "prepare; set prepare.enabled = false (with piston.Y0, or walls.top = false)");
+    require(!(w.top && s.piston.motion == "free"),
+            "grains.N = 0 with a free piston (walls.top = true, piston.motion = \"free\"): no grain holds "
+            "the piston up, it would fall through the floor; set piston.motion = \"fixed\" or walls.top = false");
+  }
   if (s.prepare.enabled) {
     require(w.bottom && w.top, "prepare.enabled = true needs walls.bottom and walls.top (the "
                                "preparation compresses the grains between them)");

@@ -28,7 +28,8 @@ TEST(Preparation, PackingAtRestBalancesLoadOnPistonAndWeightOnFloor) {
   const SceneGeometry geometry = build_geometry(s, random);
   const contact::Hooke law{s.contact.k, scene::resolved_gamma(s)};
   const PreparedState prepared = run_preparation<contact::Hooke, Stepper>(
-      s, geometry, law, insert_grains(geometry, s.prepare.insert_area_fraction, random), {});
+      s, geometry, law, insert_grains(geometry, s.prepare.insert_area_fraction, random), {},
+      check_stability(s).decision);
   const std::size_t n = geometry.grain_count();
 
   // SPEC §1: Ly(0) ≈ 94 for the paper's N/Lx; this scene has N/Lx = 37.5 against 66.7, so

@@ -58,7 +58,7 @@ constexpr double kDt = 1e-4;        // the grain step Δt (SPEC §1)
 class LinearSpring final : public PistonForce {
  public:
   LinearSpring(double k, double c, double y0) : k_(k), c_(c), y0_(y0) {}
-  [[nodiscard]] ForceSample evaluate(double y, double y_dot) const override {
+  [[nodiscard]] ForceSample evaluate(double /*t*/, double y, double y_dot) const override {
     return {k_ * (y0_ - y) - c_ * y_dot, -k_, -c_};
   }
 
@@ -276,12 +276,12 @@ void expect_derivatives_match(const Law& law, double Y_dot) {
   const ManyContactScene scene;
   const TopRowForce<Law> force(scene.geometry, law, scene.pairs, scene.q, scene.v);
   const double h_y = 1e-7, h_v = 1e-6;
-  const ForceSample f = force.evaluate(scene.Y, Y_dot);
+  const ForceSample f = force.evaluate(0.0, scene.Y, Y_dot);
   const double fd_y =
-      (force.evaluate(scene.Y + h_y, Y_dot).force - force.evaluate(scene.Y - h_y, Y_dot).force) /
+      (force.evaluate(0.0, scene.Y + h_y, Y_dot).force - force.evaluate(0.0, scene.Y - h_y, Y_dot).force) /
       (2.0 * h_y);
   const double fd_v =
-      (force.evaluate(scene.Y, Y_dot + h_v).force - force.evaluate(scene.Y, Y_dot - h_v).force) /
+      (force.evaluate(0.0, scene.Y, Y_dot + h_v).force - force.evaluate(0.0, scene.Y, Y_dot - h_v).force) /
       (2.0 * h_v);
   EXPECT_NE(f.force, 0.0);
   EXPECT_NEAR(f.d_force_d_y, fd_y, 1e-7 * std::abs(fd_y) + 1e-6);
@@ -383,7 +383,9 @@ void run_steps(ThirtyContactScene& scene, CvodePiston& piston, std::int64_t from
   const Hooke law{kStiffness, 10.0};
   for (std::int64_t n = from; n < to; ++n) {
     scene.move_grains_to_step(n);
-    const TopRowForce<Hooke> force(scene.geometry, law, scene.pairs, scene.q, scene.v);
+    // The grains' path over the step starts at step n's positions (t0 = t_n).
+    const TopRowForce<Hooke> force(scene.geometry, law, scene.pairs, scene.q, scene.v,
+                                   static_cast<double>(n) * kDt);
     out.push_back(bits(piston.advance(static_cast<double>(n + 1) * kDt, force)));
   }
 }
@@ -440,14 +442,14 @@ TEST(CvodePiston, ResumeWithKeptHistoryIsBitwiseIdenticalWhenBothRunsRestart) {
 
 class ThrowingForce final : public PistonForce {
  public:
-  [[nodiscard]] ForceSample evaluate(double /*y*/, double /*y_dot*/) const override {
+  [[nodiscard]] ForceSample evaluate(double /*t*/, double /*y*/, double /*y_dot*/) const override {
     throw std::runtime_error("force failed");
   }
 };
 
 class NanForce final : public PistonForce {
  public:
-  [[nodiscard]] ForceSample evaluate(double /*y*/, double /*y_dot*/) const override {
+  [[nodiscard]] ForceSample evaluate(double /*t*/, double /*y*/, double /*y_dot*/) const override {
     return {NAN, 0.0, 0.0};
   }
 };
@@ -503,7 +505,7 @@ TEST(CvodePiston, CostPerAdvanceThirtyContacts) {
       const auto start = std::chrono::steady_clock::now();
       for (int n = 0; n < steps; ++n) {
         scene.move_grains_to_step(n);
-        const TopRowForce<Hooke> force(scene.geometry, law, scene.pairs, scene.q, scene.v);
+        const TopRowForce<Hooke> force(scene.geometry, law, scene.pairs, scene.q, scene.v, n * kDt);
         piston.advance((n + 1) * kDt, force);
       }
       const double seconds =

@@ -129,6 +129,8 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
   }
 
   [[nodiscard]] bool is_initialized() const noexcept { return !first_call_; }
+  /// The stored acceleration of the state the next do_step starts from (when initialized).
+  [[nodiscard]] const acceleration_type& acceleration() const noexcept { return a_.m_v; }
 
  private:
   template <class System, class CoorIn, class VelocityIn>

@@ -19,6 +19,7 @@
 #include "dilatancy/core/json_writer.hpp"
 #include "dilatancy/dynamics/prepare.hpp"
 #include "dilatancy/dynamics/simulation.hpp"
+#include "dilatancy/dynamics/stability.hpp"
 
 namespace dilatancy::dynamics {
 
@@ -33,10 +34,11 @@ namespace dilatancy::dynamics {
 
 template <contact::NormalLaw Law, class Stepper>
 PreparedState run_preparation(const scene::SceneConfig& s, const SceneGeometry& shear_geometry,
-                              const Law& law, state::Coords q0, const ProgressCallback& progress) {
+                              const Law& law, state::Coords q0, const ProgressCallback& progress,
+                              const StabilityDecision& numerics) {
   using core::format_double;
   const auto& cfg = s.prepare;
-  const double dt = s.integrator.dt;
+  const double dt = numerics.step;  // integrator.dt, or its sub-step (stability check)
   const std::int64_t check_every = std::max<std::int64_t>(1, std::llround(0.01 / dt));
 
   SceneGeometry compress = shear_geometry;
@@ -101,7 +103,7 @@ PreparedState run_preparation(const scene::SceneConfig& s, const SceneGeometry& 
   // 3a: the column falls onto the packing with the mild drag (the strong one would make it
   // sink at its terminal speed g/η), until the piston has come to a halt; 3b: the strong drag
   // drains what is left.
-  if (s.piston.integrator == "sundials") sim.use_cvode_piston();  // a light piston: see numerics.md
+  if (numerics.piston_integrator == "sundials") sim.use_cvode_piston();  // a light piston: numerics.md
   sim.set_drag(cfg.compress_drag);
   const double settle_start = sim.time();
   bool draining = false;

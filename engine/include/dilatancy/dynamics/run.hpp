@@ -17,6 +17,7 @@ struct RunOptions {
   std::filesystem::path out;  // RUN.h5; RUN.h5.partial while running, RUN.h5.checkpoint beside
   bool resume = false;        // continue from RUN.h5.checkpoint if there is one
   bool progress = false;      // a progress line on stderr
+  bool force = false;         // run a scene the stability check refuses (dynamics/stability.hpp)
   std::string command_line;
   /// Called with lines of text to print at start (the resolved scene and derived numbers).
   std::function<void(const std::string&)> report;
@@ -36,18 +37,23 @@ struct RunSummary {
   double steps_per_second = 0.0;
   double energy_residual = 0.0;    // E(T) − E(0) − ∫(power in − dissipated) dt
   double dissipated = 0.0;         // ∫ dissipated power dt
+  double work_in = 0.0;            // ∫ (power of the drive + power of the load) dt
   bool prepared_reused = false;
   std::filesystem::path prepared_file;
   double prepare_seconds = 0.0;
   bool resumed = false;
   bool interrupted = false;        // stopped by SIGINT/SIGTERM after a checkpoint
+  std::int64_t substeps = 1;       // grain sub-steps per integrator.dt (stability check)
+  std::string piston_integrator;   // "explicit", "sundials" or "none", as resolved
+  std::int64_t stability_warnings = 0;
 };
 
 /// Runs the scene (already validated by scene::load_scene). Throws core::ConfigError,
 /// NumericalError or IoError with a message naming what failed.
 RunSummary run_scene(scene::SceneConfig& scene, const RunOptions& options);
 
-/// The resolved scene and its derived numbers (ζ, e, t_c, Δt/Δt_crit per pair class), as text.
+/// The resolved scene as TOML, followed by its stability report (dynamics/stability.hpp) as
+/// comments.
 std::string describe_scene(scene::SceneConfig& scene);
 
 /// SIGINT/SIGTERM make a running run_scene write a checkpoint and return (interrupted).

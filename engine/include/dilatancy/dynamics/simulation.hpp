@@ -110,15 +110,16 @@ class Simulation {
       timing_.neighbor_check += StepTiming::seconds(t_start, StepTiming::clock::now());
     }
     // SUNDIALS piston (partitioned, docs/numerics.md): CVODE takes Y over the step with the
-    // grains frozen at its start; the stepper then drifts Y at exactly (Y_{n+1} − Y_n)/Δt, so
-    // the grains see the new piston line and the load's work is exact, and Ẏ is CVODE's.
+    // grains moving on the straight path of this grain step (cvode_piston.hpp); the stepper
+    // then drifts Y at exactly (Y_{n+1} − Y_n)/Δt, so the grains see the new piston line and
+    // the load's work is exact, and Ẏ is CVODE's.
     std::optional<piston::PistonState> piston_next;
     if (cvode_) {
       // Each sub-step starts from the engine's own (t, Y, Ẏ): t from the step count, not from
       // CVODE's previous stop time (t + Δt summed), so a resumed run, whose t comes from the
       // step count too, repeats the same sub-steps bit for bit.
       cvode_->set_state({t_, Y, v_[geometry_.piston_y_index()]});
-      const piston::TopRowForce<Law> force(geometry_, system_.law(), neighbors_, q_, v_);
+      const piston::TopRowForce<Law> force(geometry_, system_.law(), neighbors_, q_, grain_path_velocity(), t_);
       piston_next = cvode_->advance(t_ + dt_, force);
       v_[geometry_.piston_y_index()] = (piston_next->y - Y) / dt_;
     }
@@ -225,6 +226,27 @@ class Simulation {
   [[nodiscard]] const Timing& timing() const noexcept { return timing_; }
 
  private:
+  /// The grains' velocity along this step's straight path, q_{n+1} = q_n + Δt v_half: the
+  /// half-step velocity v_n + ½ a_n Δt of both Verlet schemes. It needs a_n, which only our
+  /// HalfStepVerlet exposes; for another stepper the path is q_n + (t − t_n) v_n (first order,
+  /// docs/numerics.md).
+  const state::Coords& grain_path_velocity() {
+    if constexpr (requires { stepper_.acceleration(); }) {
+      if (!stepper_.is_initialized()) {
+        if constexpr (Timing::enabled)
+          stepper_.initialize(TimedSystem<GranularSystem<Law>>{&system_, &timing_}, q_, v_, t_);
+        else
+          stepper_.initialize(std::ref(system_), q_, v_, t_);
+      }
+      const auto& a = stepper_.acceleration();
+      path_velocity_.resize(v_.size());
+      for (std::size_t k = 0; k < v_.size(); ++k) path_velocity_[k] = v_[k] + 0.5 * dt_ * a[k];
+      return path_velocity_;
+    } else {
+      return v_;
+    }
+  }
+
   /// A clock reading when timed; nothing (an int the optimiser drops) otherwise.
   static auto stamp() noexcept {
     if constexpr (Timing::enabled)
@@ -239,6 +261,7 @@ class Simulation {
   Stepper stepper_;
   state::Coords q_, v_;
   std::unique_ptr<piston::CvodePiston> cvode_;  // only for piston.integrator = "sundials"
+  state::Coords path_velocity_;                 // grain_path_velocity()'s buffer
   double dt_;
   double t0_;
   std::int64_t step0_;

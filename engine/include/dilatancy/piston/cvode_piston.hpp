@@ -12,7 +12,12 @@
 ///      a stop time, as many internal BDF steps as its tolerances need;
 ///   3. the grain stepper then advances the grains with the piston as a prescribed wall that
 ///      moves from Y_n to Y_{n+1}.
-/// This is a first-order (Lie) splitting in the grain–piston coupling; the piston's own
+/// The grains are not frozen over the advance: they move on the straight line the grain step
+/// will take them along, r_i(t) = r_i(t_n) + (t − t_n) v_i,half with the half-step velocity
+/// v_half = v_n + ½ a_n Δt (its end point is exactly the step's r_i(t_n+1)). With frozen grains
+/// the piston and the grains exchanged impulses evaluated at different grain positions, a
+/// first-order mismatch that showed as an energy residual of 4% of the dissipation at M = 100
+/// (docs/numerics.md); on the shared path both sides are second order. The piston's own
 /// stiffness (its contacts' springs) is handled implicitly, so ω_p Δt no longer limits Δt.
 ///
 /// Restart policy (default RestartPolicy::every_advance): every advance re-initialises CVODE
@@ -60,14 +65,15 @@ struct ForceSample {
   double d_force_d_y_dot = 0.0;  // ∂F/∂Ẏ [m g τ / σ1]
 };
 
-/// What the engine gives the piston for one advance: F(Y, Ẏ) with the grains frozen. An
+/// What the engine gives the piston for one advance: F(t, Y, Ẏ) with the grains on a given
+/// path. An
 /// interface (not a template parameter) so CvodePiston is one compiled type; one virtual call
 /// per right-hand side is nothing beside CVODE's own per-step work. evaluate may throw: the
 /// exception is carried across CVODE and rethrown by advance.
 class PistonForce {
  public:
   virtual ~PistonForce() = default;
-  [[nodiscard]] virtual ForceSample evaluate(double y, double y_dot) const = 0;
+  [[nodiscard]] virtual ForceSample evaluate(double t, double y, double y_dot) const = 0;
 
  protected:
   PistonForce() = default;
@@ -133,27 +139,30 @@ concept DifferentiableLaw = contact::NormalLaw<L> && requires(const L& l, const 
 template <DifferentiableLaw Law>
 class TopRowForce final : public PistonForce {
  public:
+  /// Grains at q + (t − t0) v at time t (v constant: the path of one grain step; t = t0 gives
+  /// the frozen grains at q), the row at X + (t − t0) U.
   TopRowForce(const dynamics::SceneGeometry& geometry, Law law,
               const neighbor::PairIndices& top_pairs, const state::Coords& q,
-              const state::Coords& v)
-      : geometry_(geometry), law_(law), pairs_(top_pairs), q_(q), v_(v) {}
+              const state::Coords& v, double t0 = 0.0)
+      : geometry_(geometry), law_(law), pairs_(top_pairs), q_(q), v_(v), t0_(t0) {}
   /// The usual case: the top pairs of the engine's Verlet list.
   TopRowForce(const dynamics::SceneGeometry& geometry, Law law,
               const neighbor::VerletList& neighbors, const state::Coords& q,
-              const state::Coords& v)
-      : TopRowForce(geometry, law, neighbors.top_pairs(), q, v) {}
+              const state::Coords& v, double t0 = 0.0)
+      : TopRowForce(geometry, law, neighbors.top_pairs(), q, v, t0) {}
 
-  [[nodiscard]] ForceSample evaluate(double Y, double Y_dot) const override {
+  [[nodiscard]] ForceSample evaluate(double t, double Y, double Y_dot) const override {
     const dynamics::SceneGeometry& s = geometry_;
     const std::size_t n = s.grain_count();
     const auto p = state::components(q_, n);
     const auto w = state::components(v_, n);
     const double* radius = s.grains.radius.data();
-    const double X = q_[s.piston_x_index()], U = v_[s.piston_x_index()];
+    const double tau = t - t0_;
+    const double U = v_[s.piston_x_index()], X = q_[s.piston_x_index()] + tau * U;
     ForceSample out;
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
       const std::uint32_t i = pairs_.first[k], d = pairs_.second[k];
-      const double dx = s.box.dx(p.x[i], s.top.x[d] + X), dy = p.y[i] - Y;
+      const double dx = s.box.dx(p.x[i] + tau * w.x[i], s.top.x[d] + X), dy = p.y[i] + tau * w.y[i] - Y;
       const double R_w = s.top.radius[d];
       const double reach = radius[i] + R_w;
       const double r2 = dx * dx + dy * dy;
@@ -180,6 +189,7 @@ class TopRowForce final : public PistonForce {
   const neighbor::PairIndices& pairs_;
   const state::Coords& q_;
   const state::Coords& v_;
+  double t0_;
 };
 
 // ---------------------------------------------------------------------------------------------

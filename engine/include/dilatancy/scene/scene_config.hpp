@@ -74,7 +74,9 @@ struct PistonConfig {
   double M = 100.0;                    // [m]
   double P = 10.0;                     // force per length [m g / σ1]... per unit Lx
   std::string motion = "free";         // "free" (integrated in y) or "fixed" (held at Y0)
-  std::string integrator = "explicit"; // "explicit" (in the grains' vector) or "sundials" (CVODE)
+  std::string integrator = "auto";     // "explicit" (in the grains' vector), "sundials" (CVODE),
+                                       // or "auto": sundials where the explicit piston would be
+                                       // unstable or inaccurate (dynamics/stability.hpp)
   std::optional<double> Y0;            // initial height [σ1]; default: from the preparation
 };
 template <class F>
@@ -83,7 +85,7 @@ void describe(PistonConfig& c, F&& field) {
   field("P", c.P, "pressure P: the load is P*Lx + M*g", bounds::non_negative);
   field("motion", c.motion, "\"free\" (y integrated) or \"fixed\" (held at Y0)");
   field("integrator", c.integrator,
-        "piston integrator: \"explicit\" or \"sundials\" (CVODE BDF, for light pistons; shear phase)");
+        "piston integrator: \"explicit\", \"sundials\" (CVODE BDF, for light pistons) or \"auto\"");
   field("Y0", c.Y0, "initial piston height [sigma1] (default: from the preparation)",
         bounds::positive);
 }
@@ -131,12 +133,19 @@ struct IntegratorConfig {
   double dt = 1e-4;
   std::string stepper = "half_step_verlet";  // or "velocity_verlet" (odeint's, for comparison)
   double skin = 0.3;                         // Verlet-list skin [σ1]
+  std::int64_t substeps = 0;  // grain sub-steps per dt; 0 = as many as stability needs
+  double max_overlap = 0.2;   // refuse / stop beyond this overlap / smaller diameter
 };
 template <class F>
 void describe(IntegratorConfig& c, F&& field) {
   field("dt", c.dt, "time step", bounds::positive);
   field("stepper", c.stepper, "\"half_step_verlet\" or \"velocity_verlet\" (odeint)");
   field("skin", c.skin, "neighbour-list skin [sigma1]", bounds::positive);
+  field("substeps", c.substeps, "sub-steps per dt (0 = automatic, from the stability check)",
+        core::Bound{0.0, 1e4, false, false, "an integer in [0, 10000]"});
+  field("max_overlap", c.max_overlap,
+        "largest overlap / smaller diameter: refused by the check, stops a run",
+        core::Bound{0.0, 1.0, true, false, "a number in (0, 1]"});
 }
 
 /// [prepare] — SPEC §2: insertion, compression without gravity to P0, settling under gravity
