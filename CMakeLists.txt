@@ -24,6 +24,10 @@ if(DILATANCY_SANITIZE)
 endif()
 # sqrt must not set errno in the hot loops, or it cannot be inlined/vectorised.
 target_compile_options(dilatancy_warnings INTERFACE -fno-math-errno)
+# No a*b + c contracted into an FMA: the force loop on several threads adds some products later
+# than one thread does (granular_system.hpp), and the bits must not depend on where the
+# compiler fused. (The portable x86-64 build has no FMA, so this changes nothing there.)
+target_compile_options(dilatancy_warnings INTERFACE -ffp-contract=off)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Boost 1.74 REQUIRED)

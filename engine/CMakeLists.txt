@@ -29,10 +29,15 @@ file(GLOB_RECURSE engine_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/s
 add_library(dilatancy_engine STATIC ${engine_sources})
 add_library(dilatancy::engine ALIAS dilatancy_engine)
 target_include_directories(dilatancy_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(dilatancy_engine PUBLIC dilatancy::core Boost::headers Eigen3::Eigen)
+find_package(Threads REQUIRED)  # parallel::ThreadTeam (integrator.threads)
+target_link_libraries(dilatancy_engine PUBLIC dilatancy::core Boost::headers Eigen3::Eigen Threads::Threads)
 # SUNDIALS for the CVODE piston (piston/cvode_piston.hpp); private: no SUNDIALS header is public.
 target_link_libraries(dilatancy_engine PRIVATE SUNDIALS::cvode SUNDIALS::nvecserial
   SUNDIALS::sunlinsoldense SUNDIALS::sunmatrixdense)
+# ARKODE IMEX with matrix-free GMRES for damping-dominated grains (dynamics/imex_grains.hpp).
+target_link_libraries(dilatancy_engine PRIVATE SUNDIALS::arkode SUNDIALS::sunlinsolspgmr)
 
-add_executable(dilatancy-sim apps/dilatancy_sim.cpp)
-target_link_libraries(dilatancy-sim PRIVATE dilatancy::engine)
+add_executable(dilatancy-sim apps/dilatancy_sim.cpp apps/precision_command.cpp)
+# dilatancy::fit (defined later, in fitting/; it depends on core only): the precision command's
+# error bars of <delta> (block averaging, tau_int).
+target_link_libraries(dilatancy-sim PRIVATE dilatancy::engine dilatancy::fit)

@@ -51,8 +51,68 @@ add_test(NAME cli.sim_end_to_end
           ${CMAKE_CURRENT_BINARY_DIR}/sim_cli_work)
 set_tests_properties(cli.sim_end_to_end PROPERTIES LABELS unit TIMEOUT 600)
 
+# dilatancy-sim sweep: a 2x2 sweep of a tiny scene, killed and resumed, under mpirun -np 2,
+# as Slurm array tasks (about 20 s).
+add_test(NAME cli.sweep_end_to_end
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sweep_cli_test.sh $<TARGET_FILE:dilatancy-sim>
+          ${CMAKE_CURRENT_BINARY_DIR}/sweep_cli_work)
+set_tests_properties(cli.sweep_end_to_end PROPERTIES LABELS unit TIMEOUT 300)
+
+# dilatancy-sim precision --quick: the work-precision study on a small scene (about 10 s),
+# files, JSON and observed orders.
+add_test(NAME cli.precision_end_to_end
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/precision_cli_test.sh $<TARGET_FILE:dilatancy-sim>
+          ${CMAKE_CURRENT_BINARY_DIR}/precision_cli_work)
+set_tests_properties(cli.precision_end_to_end PROPERTIES LABELS unit TIMEOUT 300)
+
+# dilatancy-sim damping-study --quick: IMEX vs sub-stepping on the two damping-dominated
+# scenes (about 6 s of CPU), JSON figures and the report files.
+add_test(NAME cli.damping_study_end_to_end
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/damping_study_cli_test.sh $<TARGET_FILE:dilatancy-sim>
+          ${CMAKE_CURRENT_BINARY_DIR}/damping_study_cli_work)
+set_tests_properties(cli.damping_study_end_to_end PROPERTIES LABELS unit TIMEOUT 300)
+
+# The extreme scenes of issue 4: run with the energy balance, or stop naming the limit.
+add_test(NAME cli.extreme_scenes
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/extreme_scenes_test.sh $<TARGET_FILE:dilatancy-sim>
+          ${CMAKE_CURRENT_BINARY_DIR}/extreme_work)
+set_tests_properties(cli.extreme_scenes PROPERTIES LABELS unit TIMEOUT 300)
+add_test(NAME cli.extreme_scenes_slow
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/extreme_scenes_test.sh $<TARGET_FILE:dilatancy-sim>
+          ${CMAKE_CURRENT_BINARY_DIR}/extreme_slow_work --slow)
+set_tests_properties(cli.extreme_scenes_slow PROPERTIES LABELS slow TIMEOUT 900)
+
+# integrator.threads: 2 threads give the same run file bit for bit as 1 thread, and a run
+# stopped on 2 threads resumes on 1 (about 10 s).
+add_test(NAME cli.threads_end_to_end
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/threads_cli_test.sh $<TARGET_FILE:dilatancy-sim>
+          ${CMAKE_CURRENT_BINARY_DIR}/threads_cli_work)
+set_tests_properties(cli.threads_end_to_end PROPERTIES LABELS unit TIMEOUT 300)
+
+# The regression scene's closing figures against the stored answers (tests/regression).
+add_test(NAME cli.regression
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/regression/check.py $<TARGET_FILE:dilatancy-sim>
+          ${CMAKE_CURRENT_BINARY_DIR}/regression_work)
+set_tests_properties(cli.regression PROPERTIES LABELS unit TIMEOUT 300)
+
 # dilatancy-fit reduce on a real small run (made with dilatancy-sim, a few seconds).
 add_test(NAME cli.fit_end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/fit_cli_test.sh $<TARGET_FILE:dilatancy-fit>
           $<TARGET_FILE:dilatancy-sim> ${CMAKE_CURRENT_BINARY_DIR}/fit_cli_work)
 set_tests_properties(cli.fit_end_to_end PROPERTIES LABELS unit TIMEOUT 300)
+
+# dilatancy-fit collect on a sweep-like folder of three tiny runs (N = 80, about 10 s).
+add_test(NAME cli.collect_end_to_end
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/collect_cli_test.sh $<TARGET_FILE:dilatancy-fit>
+          $<TARGET_FILE:dilatancy-sim> ${CMAKE_CURRENT_BINARY_DIR}/collect_cli_work)
+set_tests_properties(cli.collect_end_to_end PROPERTIES LABELS unit TIMEOUT 300)
+
+# dilatancy-fit fit on a synthetic collected table (written by make_synthetic_table from a
+# known model), and dilatancy-model phase --fit reading the result.
+add_executable(make_synthetic_table cli/make_synthetic_table.cpp)
+target_link_libraries(make_synthetic_table PRIVATE dilatancy::fit)
+add_test(NAME cli.fitcmd_end_to_end
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/fitcmd_cli_test.sh $<TARGET_FILE:dilatancy-fit>
+          $<TARGET_FILE:dilatancy-model> $<TARGET_FILE:make_synthetic_table>
+          ${CMAKE_CURRENT_BINARY_DIR}/fitcmd_cli_work)
+set_tests_properties(cli.fitcmd_end_to_end PROPERTIES LABELS unit TIMEOUT 120)

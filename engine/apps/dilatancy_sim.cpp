@@ -1,9 +1,13 @@
 // dilatancy-sim: the full disk simulation of SPEC §1–3.
 //   run [SCENE.toml] --out RUN.h5 [--set table.key=value ...] [--resume] [--json] [--progress]
 //   describe [SCENE.toml] [--set ...]      the resolved scene and its derived numbers
-//   bench [--json] [--steps S] [--warmup W] [--cache DIR] [--case NAME ...]   speed, one core
+//   bench [--json] [--steps S] [--warmup W] [--cache DIR] [--case NAME ...] [--threads T,...]   speed
+//   sweep SWEEP.toml --dir DIR [--jobs J] [--retry-failed] [--point K] [--slurm] [--dry-run]
+//   damping-study [--json] [--quick] [--out DIR]   IMEX vs sub-stepping for zeta >> 1
+//   precision [SCENE.toml] --out DIR [--json] [--quick]   error against run time (SPEC §6)
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <iostream>
 #include <string>
@@ -15,7 +19,11 @@
 #include "dilatancy/core/json_writer.hpp"
 #include "dilatancy/core/tool_main.hpp"
 #include "dilatancy/dynamics/bench.hpp"
+#include "dilatancy/dynamics/damping_study.hpp"
 #include "dilatancy/dynamics/run.hpp"
+#include "dilatancy/dynamics/stability.hpp"
+#include "dilatancy/sweep/sweep_command.hpp"
+#include "precision_command.hpp"
 
 namespace {
 
@@ -31,11 +39,37 @@ commands:
         --resume                  continue a killed run from RUN.h5.checkpoint
         --json                    print the closing summary as one JSON object
         --progress / --quiet      progress line on stderr (default: only on a terminal)
+        --force                   run a scene the stability check refuses
   describe [SCENE.toml] [--set ...]   print the resolved scene and its derived numbers
+  check [SCENE.toml] [--set ...] [--json] [--force]
+        the stability check (SPEC §6): per pair class k, m_eff, zeta, e, t_c, dt/dt_crit with
+        the coordination, expected overlaps; the piston's omega_p*dt; the sub-steps and piston
+        integrator chosen. Exit 2 when it refuses the scene (0 with --force)
+  sweep SWEEP.toml --dir DIR      a grid of runs (U x gamma' x law x seed), one run file per
+                                  point, resumable; states in DIR/manifest.tsv (docs/sweeps.md)
+        --jobs J                  children at once (default: the cores; 1 per MPI rank)
+        --retry-failed            run failed points again (otherwise pending/interrupted only)
+        --point K | --point slurm run manifest row K only (slurm: $SLURM_ARRAY_TASK_ID)
+        --slurm                   write DIR/sweep.slurm, a job array of one task per row
+        --dry-run                 list the points, their states and commands; write nothing
+        --json / --quiet          the summary as one JSON object / no progress on stderr
+        under mpirun (OMPI_COMM_WORLD_RANK/SIZE, PMI_RANK/SIZE) rank r of n runs rows r, r+n, ...
   bench [--json] [--steps S] [--warmup W] [--cache DIR] [--case NAME] [--set ...]
-        steps/s and ns per grain-step of the sheared scene on one core, with the breakdown
-        (cases n4000_hooke n4000_hertz n1000_hooke n16000_hooke; prepared packings are
-        kept in DIR, default build/bench-cache; see docs/performance.md)
+        [--threads T1,T2,...] [--repeat R]
+        steps/s and ns per grain-step of the sheared scene, with the breakdown (cases
+        n4000_hooke n4000_hertz n1000_hooke n16000_hooke; prepared packings are kept in DIR,
+        default build/bench-cache; see docs/performance.md). --threads: time each count
+        (default 1), alternating, R rounds on one trajectory, with the ratios to the first
+  damping-study [--json] [--quick] [--out DIR] [--set ...]
+        damping-dominated scenes (gamma' = 2e4, 1e5): ARKODE IMEX (damping implicit, GMRES)
+        against the half-step Verlet sub-stepped, error against cost; writes
+        DIR/damping_study.{md,h5,png} (default DIR build/damping-study; docs/numerics.md)
+  precision [SCENE.toml] --out DIR [--json] [--quick] [--set ...] [--no-plot] [--quiet]
+        work-precision study (SPEC §6): restitution, short-horizon trajectory and long-run
+        errors of half_step_verlet, velocity_verlet, runge_kutta4, dopri5, mclachlan and the
+        SUNDIALS piston against wall time; observed orders; the <delta> error bar against the
+        averaging window. Writes DIR/precision.{h5,md,png}; --quick: the CI-sized study
+        (docs/numerics.md, "Error against run time")
 
 Without SCENE.toml the built-in default is used: the paper's scene (N = 4000, Lx = 60, U = 14,
 gamma' = 10, Hookean). Scene tables: [grains] [box] [walls] [piston] [gravity] [shear]
@@ -46,13 +80,14 @@ struct Options {
   std::filesystem::path scene_file;
   std::vector<std::string> overrides;
   std::filesystem::path out;
-  bool resume = false, json = false, progress = false;
+  bool resume = false, json = false, progress = false, force = false;
 };
 
 Options parse(const std::string& command, core::CommandLine& cl) {
   Options o;
   o.json = cl.take_switch("--json");
   o.resume = cl.take_switch("--resume");
+  o.force = cl.take_switch("--force");
   const bool loud = cl.take_switch("--progress");
   const bool quiet = cl.take_switch("--quiet");
   o.progress = loud || (!quiet && isatty(STDERR_FILENO) != 0);
@@ -63,7 +98,7 @@ Options parse(const std::string& command, core::CommandLine& cl) {
     throw core::ConfigError("'" + positionals[1] + "': expected one scene file, got " +
                             std::to_string(positionals.size()));
   if (!positionals.empty()) o.scene_file = positionals[0];
-  cl.require_all_consumed({"--json", "--resume", "--progress", "--quiet", "--set", "--out", "--help"});
+  cl.require_all_consumed({"--json", "--resume", "--progress", "--quiet", "--set", "--out", "--force", "--help"});
   if (command == "run" && o.out.empty())
     throw core::ConfigError("run: --out RUN.h5 is required (the file the run writes)");
   return o;
@@ -81,6 +116,7 @@ int run(const Options& o, const std::string& command_line) {
   dynamics::RunOptions options;
   options.out = o.out;
   options.resume = o.resume;
+  options.force = o.force;
   options.progress = o.progress;
   options.command_line = command_line;
   if (!o.json) std::cout << "# dilatancy-sim " << core::build_info::version << ": resolved scene\n"
@@ -102,7 +138,9 @@ int run(const Options& o, const std::string& command_line) {
     j.field("ns_per_grain_step", s.grains > 0 && s.steps_per_second > 0
                                      ? 1e9 / (s.steps_per_second * static_cast<double>(s.grains))
                                      : 0.0);
-    j.field("energy_residual", s.energy_residual).field("dissipated", s.dissipated);
+    j.field("energy_residual", s.energy_residual).field("dissipated", s.dissipated).field("work_in", s.work_in);
+    j.field("substeps", s.substeps).field("piston_integrator", s.piston_integrator);
+    j.field("stability_warnings", s.stability_warnings);
     j.field("prepared_file", s.prepared_file.string()).field("prepared_reused", s.prepared_reused);
     j.field("prepare_seconds", s.prepare_seconds).field("resumed", s.resumed);
     std::cout << j.end_object().str();
@@ -123,6 +161,26 @@ int run(const Options& o, const std::string& command_line) {
   return s.interrupted ? core::kInterrupted : core::kOk;
 }
 
+// --- check ---------------------------------------------------------------------------------
+/// The stability report of a scene; exit 2 when it refuses the scene (unless --force).
+int check(const Options& o) {
+  scene::SceneConfig scene = scene::load_scene(o.scene_file, o.overrides);
+  const dynamics::StabilityReport report = dynamics::check_stability(scene);
+  if (o.json) {
+    core::JsonWriter j;
+    j.begin_object().field("scene", o.scene_file.empty() ? std::string("(built-in default)") : o.scene_file.string());
+    dynamics::stability_json(j, report);
+    j.field("refused", report.refused()).field("forced", report.refused() && o.force);
+    std::cout << j.end_object().str();
+  } else {
+    std::cout << "# dilatancy-sim check " << (o.scene_file.empty() ? "(built-in default scene)" : o.scene_file.string())
+              << " (SPEC §6; figures explained in docs/numerics.md, \"Stability check\")\n"
+              << dynamics::stability_text(report) << std::flush;
+  }
+  if (report.refused() && !o.force) return core::kBadInput;
+  return core::kOk;
+}
+
 // --- bench ---------------------------------------------------------------------------------
 int bench(core::CommandLine& cl) {
   dynamics::BenchOptions b;
@@ -140,23 +198,65 @@ int bench(core::CommandLine& cl) {
   };
   b.steps = integer("--steps", 0);
   b.warmup = integer("--warmup", b.warmup);
+  b.repeat = integer("--repeat", b.repeat);
+  // --threads 1,2 or --threads 1 --threads 2: the counts timed side by side.
+  for (const std::string& list : cl.take_all("--threads")) {
+    std::size_t start = 0;
+    while (start <= list.size()) {
+      const std::size_t comma = std::min(list.find(',', start), list.size());
+      const std::string item = list.substr(start, comma - start);
+      std::size_t used = 0;
+      long long count = 0;
+      try {
+        count = std::stoll(item, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (item.empty() || used != item.size())
+        throw core::ConfigError("--threads " + list + ": expected integers, comma-separated (e.g. 1,2)");
+      b.threads.push_back(count);
+      start = comma + 1;
+    }
+  }
   if (auto cache = cl.take_option("--cache")) b.cache = *cache;
   b.only = cl.take_all("--case");
   b.overrides = cl.take_all("--set");
-  cl.require_all_consumed({"--json", "--steps", "--warmup", "--cache", "--case", "--set", "--help"});
+  cl.require_all_consumed(
+      {"--json", "--steps", "--warmup", "--repeat", "--threads", "--cache", "--case", "--set", "--help"});
   b.log = [](const std::string& line) { std::cerr << "bench: " << line << std::endl; };
   const std::vector<dynamics::BenchResult> results = dynamics::run_bench(b);
   std::cout << (json ? dynamics::bench_json(results) : dynamics::bench_table(results)) << std::flush;
   return core::kOk;
 }
 
+// --- damping-study -------------------------------------------------------------------------
+int damping_study(core::CommandLine& cl, const std::string& command_line) {
+  dynamics::DampingStudyOptions o;
+  const bool json = cl.take_switch("--json");
+  o.quick = cl.take_switch("--quick");
+  if (auto out = cl.take_option("--out")) o.out = *out;
+  o.overrides = cl.take_all("--set");
+  cl.require_all_consumed({"--json", "--quick", "--out", "--set", "--help"});
+  if (o.out.empty()) o.out = "build/damping-study";
+  o.log = [](const std::string& line) { std::cerr << "damping-study: " << line << std::endl; };
+  const dynamics::DampingStudyResult result = dynamics::run_damping_study(o);
+  const std::string plot_error = dynamics::write_damping_study(result, o.out, command_line);
+  if (!plot_error.empty()) std::cerr << "damping-study: no plot: " << plot_error << std::endl;
+  std::cout << (json ? dynamics::damping_study_json(result) : dynamics::damping_study_table(result)) << std::flush;
+  return core::kOk;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  const core::ToolInfo tool{"dilatancy-sim", kUsage, {"run", "describe", "bench"}};
+  const core::ToolInfo tool{"dilatancy-sim", kUsage, {"run", "describe", "check", "bench", "sweep", "damping-study", "precision"}};
   return core::run_tool(argc, argv, tool, [&](const std::string& command, core::CommandLine& cl) {
     if (command == "bench") return bench(cl);
+    if (command == "damping-study") return damping_study(cl, core::joined_command_line(argc, argv));
+    if (command == "sweep") return sweep::sweep_command(cl, core::joined_command_line(argc, argv));
+    if (command == "precision") return app::precision_command(cl, core::joined_command_line(argc, argv));
     const Options o = parse(command, cl);
+    if (command == "check") return check(o);
     if (command == "describe") {
       scene::SceneConfig scene = scene::load_scene(o.scene_file, o.overrides);
       std::cout << dynamics::describe_scene(scene);

@@ -525,4 +525,62 @@ std::int64_t H5Group::read_int64_attribute(std::string_view name) const {
   return v;
 }
 
+void H5Group::write_strings(std::string_view name, std::span<const std::string> values,
+                            const DatasetInfo& info) const {
+  const std::string n(name);
+  Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
+  H5Tset_size(type.get(), H5T_VARIABLE);
+  H5Tset_cset(type.get(), H5T_CSET_UTF8);
+  const hsize_t count = values.size();
+  Handle space(H5Screate_simple(1, &count, nullptr), H5Sclose);
+  Handle set(H5Dcreate2(group_.get(), n.c_str(), type.get(), space.get(), H5P_DEFAULT,
+                        H5P_DEFAULT, H5P_DEFAULT),
+             H5Dclose);
+  std::vector<const char*> text;
+  for (const auto& v : values) text.push_back(v.c_str());
+  bool ok = set.valid() && (count == 0 || H5Dwrite(set.get(), type.get(), H5S_ALL, H5S_ALL,
+                                                   H5P_DEFAULT, text.data()) >= 0);
+  set = Handle();
+  if (ok) describe_dataset(group_.get(), n, info, ok);
+  if (!ok) fail("cannot write dataset (disk full?)", name);
+}
+
+std::vector<std::string> H5Group::read_strings(std::string_view name) const {
+  const std::string n(name);
+  const auto shape = dims(name);
+  if (shape.size() != 1)
+    throw core::ConfigError(file_.string() + ": dataset '" + n + "' is not 1-D");
+  Handle set(H5Dopen2(group_.get(), n.c_str(), H5P_DEFAULT), H5Dclose);
+  Handle file_type(H5Dget_type(set.get()), H5Tclose);
+  if (!set.valid() || H5Tget_class(file_type.get()) != H5T_STRING)
+    throw core::ConfigError(file_.string() + ": dataset '" + n + "' is not a string dataset");
+  const std::size_t count = shape[0];
+  std::vector<std::string> out;
+  out.reserve(count);
+  if (count == 0) return out;
+  if (H5Tis_variable_str(file_type.get()) > 0) {
+    Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
+    H5Tset_size(type.get(), H5T_VARIABLE);
+    H5Tset_cset(type.get(), H5Tget_cset(file_type.get()));
+    std::vector<char*> text(count, nullptr);
+    if (H5Dread(set.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, text.data()) < 0)
+      fail("cannot read dataset", name);
+    for (const char* t : text) out.emplace_back(t == nullptr ? "" : t);
+    // HDF5 allocated the strings; it must free them too.
+    Handle space(H5Dget_space(set.get()), H5Sclose);
+    H5Dvlen_reclaim(type.get(), space.get(), H5P_DEFAULT, text.data());
+    return out;
+  }
+  const std::size_t width = H5Tget_size(file_type.get());
+  std::string block(width * count, '\0');
+  if (H5Dread(set.get(), file_type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, block.data()) < 0)
+    fail("cannot read dataset", name);
+  for (std::size_t i = 0; i < count; ++i) {
+    std::string v = block.substr(i * width, width);
+    v.resize(v.find_last_not_of('\0') + 1);
+    out.push_back(std::move(v));
+  }
+  return out;
+}
+
 }  // namespace dilatancy::io

@@ -1,5 +1,7 @@
-// dilatancy-fit: data reduction of run files (issue 6); the NLopt fits (issue 7) are not here yet.
+// dilatancy-fit: data reduction of run files (issue 6) and the NLopt fits of the theory (issue 7).
 //   reduce RUN.h5 [options]      steady <delta> +- error, S(f), <f>, F, x, the dilated layer
+//   collect DIR [options]        one table of a sweep's runs and U_c(gamma') (collect_command.cpp)
+//   fit TABLE.h5 [options]       F(x), C1, C2 with bootstrap intervals (fit_command.cpp)
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -18,12 +20,16 @@
 #include "dilatancy/fit/reduction.hpp"
 #include "dilatancy/io/plot.hpp"
 #include "dilatancy/io/run_file.hpp"
+#include "collect_command.hpp"
+#include "fit_command.hpp"
 
 namespace {
 
 using namespace dilatancy;
 
 constexpr const char* kUsage = R"(usage: dilatancy-fit reduce RUN.h5 [options]
+       dilatancy-fit collect DIR [options]     (below)
+       dilatancy-fit fit TABLE.h5 [options]    (below)
 
 Reduces one run file of dilatancy-sim (SPEC §3, docs/reduction.md) and writes the results into
 it as the group /reduction:
@@ -48,8 +54,40 @@ options:
   --allow-incomplete   reduce a run without complete = 1 (or NAME.partial); nothing is written
   --plot               draw RUN.reduction.png: delta(t), S(f) with <f>, the profiles
 
-Not yet here: the NLopt fits of F(x), C1, C2 (issue 7) and sweeps/collect (issue 6).
   --json               print one JSON object instead of the text
+
+collect DIR [options]   one table of every complete run under a sweep directory (recursively;
+                 DIR/prepared/, *.partial, checkpoints and other files are not rows): a run
+                 without /reduction is reduced once (default options) and the results written
+                 into it, one with /reduction is only read; then U_c(gamma') per (law, gamma'):
+                 <delta>(U) crossing sigma1, interpolated (or extrapolated, flagged) linearly
+  --out TABLE.h5       the table (default DIR/collected.h5)
+  --csv TABLE.csv      the same points as CSV (default DIR/collected.csv)
+  --uc-threshold D     <delta> level of U_c [sigma1] (default: the runs' grains.sigma1)
+  --uc-axis U|logU     interpolate in U (default) or in ln U
+  --suggest-refinement print U values near each U_c to run next
+  --plot               draw DIR/delta_vs_U.png and DIR/delta_vs_gamma.png
+  --json               print one JSON object (every row, U_c, skipped files)
+
+fit TABLE.h5 [options]  NLopt fits of the theory to a collected table (docs/fitting.md): F(x) =
+                 <f>/gamma in four models (c0 + c1 x^(2/3) - c2 x^beta, the same with alpha
+                 free, c x^beta, c1 x^alpha - c2 x^beta; signs free) with AIC/BIC; C1, C2 of
+                 the balance model's delta+ against <delta> >= --delta-threshold; bootstrap
+                 intervals (68%, 95%) and correlations over runs. Writes FIT.h5 and FIT.md
+  --out FIT.h5         the fits (default: fit.h5 beside the table); FIT.md beside it
+  --bootstrap 200      bootstrap draws        --seed 1          their seed
+  --delta-threshold 3  <delta> [sigma1] above which runs enter the C1, C2 fit
+  --phi P              phi of the model (default: the runs' measured dilated-layer phi)
+  --models all         the F(x) models to fit (or names, comma-separated)
+  --F-model best_aic   the F(x) used with C1, C2 (or a model's name)
+  --bootstrap-mode runs  resample runs, conditions (all seeds of a (U, gamma')) or two_stage
+  --law hooke|hertz    the runs to fit when the table holds both
+  --F-error-floor 0.01 --delta-error-floor 0.01   relative floors of the errors
+  --global-algorithm mlsl_lds|direct_l  --global-evaluations 3000  --local-evaluations 5000
+  --exponent-min 0.01 --exponent-max 3 --coefficient-max 1000 --C-min 1e-8 --C-max 1e8
+  --plot               draw FIT.F.png, FIT.collapse.png, FIT.Uc.png, FIT.delta.png
+  --json               print one JSON object
+
 exit codes: 0 ok, 2 bad input (file, flag, incomplete run), 3 numerical, 4 I/O
 )";
 
@@ -200,8 +238,11 @@ int run_reduce(Settings& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const core::ToolInfo tool{"dilatancy-fit", kUsage, {"reduce"}};
-  return core::run_tool(argc, argv, tool, [&](const std::string&, core::CommandLine& cl) {
+  const core::ToolInfo tool{"dilatancy-fit", kUsage, {"reduce", "collect", "fit"}};
+  return core::run_tool(argc, argv, tool, [&](const std::string& command, core::CommandLine& cl) {
+    if (command == "fit") return fit_app::run_fit(cl, core::joined_command_line(argc, argv));
+    if (command == "collect")
+      return fit_app::run_collect(cl, core::joined_command_line(argc, argv));
     Settings s = load_settings(cl);
     s.command_line = core::joined_command_line(argc, argv);
     return run_reduce(s);

@@ -2,10 +2,12 @@
 //   point | scan | phase | universal | bench        (every one that prints numbers: --json)
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <numbers>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -15,6 +17,7 @@
 #include "dilatancy/core/fields.hpp"
 #include "dilatancy/core/json_writer.hpp"
 #include "dilatancy/core/tool_main.hpp"
+#include "dilatancy/io/h5_file.hpp"
 #include "dilatancy/io/plot.hpp"
 #include "dilatancy/io/toml_document.hpp"
 #include "dilatancy/reduced/phase_diagram.hpp"
@@ -66,6 +69,9 @@ struct Settings {
   std::filesystem::path out;
   std::int64_t repeat = 30;
   std::string command_line;
+  std::filesystem::path fit_file;  // --fit: the model parameters came from it
+  std::string fit_F_model, fit_law;
+  std::filesystem::path table_file;  // --table (phase): measured points to overlay
 };
 
 constexpr const char* kUsage = R"(usage: dilatancy-model COMMAND [options]
@@ -84,8 +90,11 @@ commands:
 model (defaults: the paper's values; table [model] in --config FILE):
   --C1 1 --C2 1 --phi 0.8 --sigma 1 --g 1 --c0 0.035 --c1 2.781 --alpha 2/3 --c2 1.942 --beta 5/9
 grid (table [grid]): --U-min 0.1 --U-max 100 --n-U 200 --gamma-min 0.1 --gamma-max 1000 --n-gamma 200
+fitted parameters: --fit FIT.h5 (from `dilatancy-fit fit`) sets C1 C2 phi sigma g and F(x) from
+  the fit; phase --table TABLE.h5 (from `dilatancy-fit collect`) draws the runs' <delta> on it
 other: --config FILE  --json  --no-plot  --help  --version
-Tables [point], [scan], [universal] hold those commands' keys. Flags override the file.
+Tables [point], [scan], [universal] hold those commands' keys. The order of precedence is
+defaults < --config < --fit < flags.
 )";
 
 template <class Cfg>
@@ -94,6 +103,64 @@ void add_flags(std::vector<std::string>& known, Cfg& cfg) {
     known.push_back("--" + std::string(f.key));
     known.push_back(core::flag_for_key(f.key));
   }
+}
+
+/// --fit FIT.h5: the parameters `dilatancy-fit fit` found, its group /reduced_model, whose
+/// attributes are ModelParameters' keys (docs/fitting.md).
+void read_fit(const std::filesystem::path& file, Settings& s) {
+  const io::H5File h5 = io::H5File::open_read(file);
+  const io::H5Group root = h5.root();
+  const std::string schema = root.has_attribute("schema") ? root.read_string_attribute("schema") : "";
+  if (schema.rfind("dilatancy.fit/", 0) != 0)
+    throw core::ConfigError("--fit " + file.string() + ": not a fit file (schema '" + schema +
+                            "', expected dilatancy.fit/1 from dilatancy-fit fit)");
+  if (!root.has("reduced_model")) {
+    std::string why = "its C1, C2 fit did not run";
+    if (root.has("fits") && root.open_group("fits").has("dilation")) {
+      const io::H5Group d = root.open_group("fits").open_group("dilation");
+      if (d.has_attribute("skipped_because")) why += ": " + d.read_string_attribute("skipped_because");
+    }
+    throw core::ConfigError("--fit " + file.string() + " has no /reduced_model (" + why + ")");
+  }
+  const io::H5Group rm = root.open_group("reduced_model");
+  for (const auto& f : core::fields_of(s.model)) {
+    const std::string key(f.key);
+    if (!rm.has_attribute(key))
+      throw core::ConfigError("--fit " + file.string() + ": /reduced_model has no " + key);
+    const double v = rm.read_double_attribute(key);
+    core::check_bound(f, v, "/reduced_model " + key + " in " + file.string());
+    *std::get<double*>(f.target) = v;
+  }
+  s.fit_file = file;
+  s.fit_F_model = rm.has_attribute("F_model") ? rm.read_string_attribute("F_model") : "";
+  s.fit_law = root.has_attribute("law") ? root.read_string_attribute("law") : "";
+}
+
+/// --table TABLE.h5: the runs' ⟨δ⟩(U, γ') of a collected table (schema dilatancy.collected/1),
+/// those of the fit's contact law when --fit named one.
+reduced::MeasuredPoints read_measured(const std::filesystem::path& file, const std::string& law) {
+  const io::H5File h5 = io::H5File::open_read(file);
+  const io::H5Group root = h5.root();
+  const std::string schema = root.has_attribute("schema") ? root.read_string_attribute("schema") : "";
+  if (schema.rfind("dilatancy.collected/", 0) != 0 || !root.has("points"))
+    throw core::ConfigError("--table " + file.string() + ": not a collected table (schema '" +
+                            schema + "', expected dilatancy.collected/1 from dilatancy-fit collect)");
+  const io::H5Group p = root.open_group("points");
+  const std::vector<double> U = p.read_doubles("U"), gamma = p.read_doubles("gamma"),
+                            delta = p.read_doubles("mean_delta"),
+                            error = p.read_doubles("mean_delta_error");
+  const std::vector<std::string> laws = p.has("law") ? p.read_strings("law") : std::vector<std::string>{};
+  reduced::MeasuredPoints m;
+  m.source = file.string();
+  for (std::size_t i = 0; i < U.size() && i < gamma.size() && i < delta.size() && i < error.size(); ++i) {
+    if (!law.empty() && i < laws.size() && laws[i] != law) continue;
+    if (!std::isfinite(U[i]) || !std::isfinite(gamma[i]) || !std::isfinite(delta[i])) continue;
+    m.U.push_back(U[i]);
+    m.gamma.push_back(gamma[i]);
+    m.mean_delta.push_back(delta[i]);
+    m.mean_delta_error.push_back(std::isfinite(error[i]) ? error[i] : 0.0);
+  }
+  return m;
 }
 
 Settings load_settings(const std::string& command, core::CommandLine& cl) {
@@ -110,7 +177,12 @@ Settings load_settings(const std::string& command, core::CommandLine& cl) {
     doc.read("universal", core::fields_of(s.universal));
     doc.require_all_consumed();
   }
-  std::vector<std::string> known{"--json", "--no-plot", "--config", "--out", "--help"};
+  if (auto fit = cl.take_option("--fit")) read_fit(*fit, s);
+  std::vector<std::string> known{"--json", "--no-plot", "--config", "--fit", "--out", "--help"};
+  if (command == "phase") {
+    known.push_back("--table");
+    if (auto table = cl.take_option("--table")) s.table_file = *table;
+  }
   cl.apply(core::fields_of(s.model));
   add_flags(known, s.model);
   if (uses_grid) {
@@ -268,7 +340,10 @@ int run_phase(Settings& s) {
   const auto t0 = std::chrono::steady_clock::now();
   const reduced::PhaseDiagram pd = reduced::compute_phase_diagram(s.model, s.grid);
   const auto t1 = std::chrono::steady_clock::now();
-  reduced::write_phase_diagram(s.out, pd, s.model, s.grid, {s.command_line});
+  std::optional<reduced::MeasuredPoints> measured;
+  if (!s.table_file.empty()) measured = read_measured(s.table_file, s.fit_law);
+  reduced::write_phase_diagram(s.out, pd, s.model, s.grid, {s.command_line},
+                               measured ? &*measured : nullptr);
   draw(s, "phase_diagram.py", s.out);
   const double ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
   const std::size_t dilated = static_cast<std::size_t>(
@@ -279,6 +354,8 @@ int run_phase(Settings& s) {
     if (s.plot) j.field("picture", png_beside(s.out).string());
     j.field("n_U", pd.U.size()).field("n_gamma", pd.gamma.size());
     j.field("dilated_points", dilated).field("compute_ms", ms);
+    if (!s.fit_file.empty()) j.field("fit", s.fit_file.string()).field("F_model", s.fit_F_model);
+    if (measured) j.field("table", s.table_file.string()).field("measured_points", measured->U.size());
     json_parameters(j, s, true);
     std::cout << j.end_object().str();
     return core::kOk;
@@ -290,8 +367,14 @@ int run_phase(Settings& s) {
             << format_double(pd.gamma.front()) << " to " << format_double(pd.per_gamma.back().U_c)
             << " at gamma = " << format_double(pd.gamma.back()) << "\n"
             << "  wrote " << s.out.string() << (s.plot ? " and " + png_beside(s.out).string() : "")
-            << "\n"
-            << parameter_line(s, true) << "\n";
+            << "\n";
+  if (!s.fit_file.empty())
+    std::cout << "  C1, C2, phi and F(x) (" << s.fit_F_model << ") from the fit " << s.fit_file.string()
+              << "\n";
+  if (measured)
+    std::cout << "  " << measured->U.size() << " measured runs from " << s.table_file.string()
+              << " drawn on it\n";
+  std::cout << parameter_line(s, true) << "\n";
   return core::kOk;
 }
 

@@ -2,6 +2,9 @@
 """Phase diagram of the reduced model: delta+ over (log U, log gamma), with U_c(gamma) and
 the regions where the local gamma-exponent is near -1/2 and near -2/3 outlined.
 
+With /measured in the file (`dilatancy-model phase --table TABLE.h5`), the runs' <delta> are
+drawn on the same colour scale (open circles: below one grain diameter).
+
 usage: phase_diagram.py PHASE.h5 OUT.png     (PHASE.h5 from `dilatancy-model phase`)
 """
 import sys
@@ -25,6 +28,10 @@ def main(argv):
         defined = h5["phase/exponents_defined"][()].astype(bool)
         U_c = h5["per_gamma/U_c"][()]
         caption = parameter_caption(h5, MODEL_KEYS)
+        measured = None
+        if "measured" in h5:  # `phase --table`: simulated runs drawn on the model
+            m = h5["measured"]
+            measured = (m["U"][()], m["gamma"][()], m["mean_delta"][()])
 
     fig, ax = plt.subplots(figsize=(7.5, 6))
     shown = np.ma.masked_where(delta <= 0, delta)
@@ -40,6 +47,16 @@ def main(argv):
         if near.any():
             ax.contour(U, gamma, near, levels=[0.5], colors=colour, linewidths=1.6)
             ax.plot([], [], color=colour, lw=1.6, label=label + f" (±{TOLERANCE})")
+    if measured is not None and measured[0].size:
+        mU, mg, md = measured
+        dilated = md >= 1.0  # one grain diameter, the U_c convention of SPEC §3
+        if dilated.any():
+            ax.scatter(mU[dilated], mg[dilated], c=md[dilated], cmap="viridis", norm=mesh.norm,
+                       s=46, edgecolors="k", linewidths=0.9, zorder=3,
+                       label=r"runs: $\langle\delta\rangle \geq \sigma_1$ (same colour scale: agreement blends in)")
+        if (~dilated).any():
+            ax.scatter(mU[~dilated], mg[~dilated], facecolors="none", edgecolors="k", s=40,
+                       linewidths=1.0, zorder=3, label=r"runs: $\langle\delta\rangle < \sigma_1$")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel(r"shear velocity $U$  [$\sigma_1/\sqrt{\sigma_1/g}$]")

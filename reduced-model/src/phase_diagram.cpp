@@ -110,8 +110,17 @@ void write_file(const std::filesystem::path& file, std::string_view schema,
 }  // namespace
 
 void write_phase_diagram(const std::filesystem::path& file, const PhaseDiagram& pd,
-                         ModelParameters params, GridConfig grid, const OutputContext& ctx) {
+                         ModelParameters params, GridConfig grid, const OutputContext& ctx,
+                         const MeasuredPoints* measured) {
   write_file(file, "dilatancy.phase_diagram/1", ctx, [&](const io::H5Group& root) {
+    if (measured != nullptr) {
+      const io::H5Group m = root.create_group("measured");
+      m.attribute("source", measured->source);
+      m.write("U", measured->U, {"sigma1/time", "shear velocity U of each measured run"});
+      m.write("gamma", measured->gamma, {"1/time", "damping gamma' of each measured run"});
+      m.write("mean_delta", measured->mean_delta, {"sigma1", "its measured <delta>"});
+      m.write("mean_delta_error", measured->mean_delta_error, {"sigma1", "the error of <delta>"});
+    }
     write_parameters(root, params, &grid);
     const io::H5Group g = root.create_group("grid");
     g.write("U", pd.U, {"sigma1/time", "shear velocity U (log-spaced); column index of fields"});

@@ -19,6 +19,7 @@
 #include "dilatancy/dynamics/simulation.hpp"
 #include "dilatancy/observe/energy.hpp"
 #include "dilatancy/observe/profiles.hpp"
+#include "dilatancy/parallel/thread_team.hpp"
 #include "dilatancy/scene/scene_config.hpp"
 
 namespace dilatancy::dynamics {
@@ -45,12 +46,12 @@ class BenchRun {
   BenchRun(scene::SceneConfig& scene, const BenchCaseSpec& spec, const BenchOptions& options, Law law)
       : scene_(scene), spec_(spec), options_(options), law_(law) {}
 
-  BenchResult run() {
+  /// One result per round and thread count, in the order timed.
+  std::vector<BenchResult> run() {
     BenchResult r;
     r.name = spec_.name;
     r.law = spec_.law;
     r.Lx = scene_.box.Lx;
-    r.threads = 1;
 
     SceneRandom random(static_cast<std::uint64_t>(scene_.run.seed));
     SceneGeometry geometry = build_geometry(scene_, random);
@@ -88,7 +89,10 @@ class BenchRun {
       if (!geometry.piston_free) v[geometry.piston_y_index()] = 0.0;
     }
 
+    std::vector<std::int64_t> counts = options_.threads;
+    if (counts.empty()) counts.push_back(scene_.integrator.threads);
     Simulation<Law, Stepper, StepTiming> sim(geometry, law_, dt, scene_.integrator.skin, q, v);
+    sim.set_threads(static_cast<std::size_t>(counts.front()));
     sample_every_ = std::max<std::int64_t>(1, std::llround(scene_.run.sample_dt / dt));
     observe::ProfileAccumulator profiles(scene_.run.profile_bins, profile_top(geometry, sim.positions()),
                                          geometry.box.Lx);
@@ -98,12 +102,43 @@ class BenchRun {
 
     const std::int64_t warmup = std::max<std::int64_t>(0, options_.warmup);
     const std::int64_t steps = options_.steps > 0 ? options_.steps : spec_.steps;
-    log(spec_.name + ": warm-up " + std::to_string(warmup) + " steps, then " + std::to_string(steps) +
-        " timed steps");
+    const std::int64_t rounds = std::max<std::int64_t>(1, options_.repeat);
+    log(spec_.name + ": warm-up " + std::to_string(warmup) + " steps, then " + std::to_string(rounds) +
+        " round(s) of " + std::to_string(steps) + " timed steps per thread count");
     const auto warm_start = clock::now();
     run_steps(sim, profiles, warmup);
     r.warmup_seconds = seconds_since(warm_start);
+    r.warmup = warmup;
 
+    std::vector<BenchResult> results;
+    for (std::int64_t round = 0; round < rounds; ++round) {
+      // Every other round in reverse, so a slow drift of the load does not favour one count.
+      std::vector<std::int64_t> order = counts;
+      if (round % 2 == 1) std::reverse(order.begin(), order.end());
+      for (const std::int64_t threads : order) {
+        sim.set_threads(static_cast<std::size_t>(threads));
+        BenchResult timed = r;
+        timed.threads = static_cast<int>(threads);
+        timed.round = round;
+        measure(sim, profiles, steps, timed);
+        results.push_back(std::move(timed));
+      }
+    }
+    return results;
+  }
+
+ private:
+  using Sim = Simulation<Law, Stepper, StepTiming>;
+
+  /// The timed loop, out of line so that a profiler can be told to collect only inside it
+  /// (valgrind --tool=callgrind --collect-atstart=no --toggle-collect='*timed_steps*').
+  [[gnu::noinline]] void timed_steps(Sim& sim, observe::ProfileAccumulator& profiles, std::int64_t steps) {
+    run_steps(sim, profiles, steps);
+  }
+
+  /// Times `steps` steps from the current state and fills r's figures.
+  void measure(Sim& sim, observe::ProfileAccumulator& profiles, std::int64_t steps, BenchResult& r) {
+    const std::size_t n = sim.geometry().grain_count();
     sim.timing().reset();
     observables_seconds_ = 0.0;
     samples_ = 0;
@@ -113,10 +148,10 @@ class BenchRun {
     timed_steps(sim, profiles, steps);
     const double total = seconds_since(start);
     const double cpu = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
-    r.cpu_use = total > 0.0 ? cpu / total : 0.0;
+    // Process CPU time: with T threads up to T per wall second; shown per thread.
+    r.cpu_use = total > 0.0 ? cpu / total / static_cast<double>(sim.threads()) : 0.0;
 
     const StepTiming& t = sim.timing();
-    r.warmup = warmup;
     r.steps = steps;
     r.samples = samples_;
     r.rebuilds = static_cast<std::int64_t>(sim.neighbors().rebuild_count() - rebuilds_before);
@@ -138,16 +173,6 @@ class BenchRun {
     b.integration = (t.stepping - t.forces) + t.bookkeeping;
     b.observables = observables_seconds_;
     b.other = total - (b.forces + b.neighbor_check + b.neighbor_rebuild + b.integration + b.observables);
-    return r;
-  }
-
- private:
-  using Sim = Simulation<Law, Stepper, StepTiming>;
-
-  /// The timed loop, out of line so that a profiler can be told to collect only inside it
-  /// (valgrind --tool=callgrind --collect-atstart=no --toggle-collect='*timed_steps*').
-  [[gnu::noinline]] void timed_steps(Sim& sim, observe::ProfileAccumulator& profiles, std::int64_t steps) {
-    run_steps(sim, profiles, steps);
   }
 
   void run_steps(Sim& sim, observe::ProfileAccumulator& profiles, std::int64_t steps) {
@@ -230,6 +255,12 @@ std::vector<BenchResult> run_bench(const BenchOptions& options) {
   if (options.only.empty()) cases = all;
   if (options.steps < 0) throw core::ConfigError("bench: --steps must be >= 0");
   if (options.warmup < 0) throw core::ConfigError("bench: --warmup must be >= 0");
+  if (options.repeat < 1) throw core::ConfigError("bench: --repeat " + std::to_string(options.repeat) +
+                                                  ": expected an integer >= 1");
+  for (const std::int64_t t : options.threads)
+    if (t < 1 || t > static_cast<std::int64_t>(parallel::ThreadTeam::kMaxSize))
+      throw core::ConfigError("bench: --threads " + std::to_string(t) + ": expected an integer in [1, " +
+                              std::to_string(parallel::ThreadTeam::kMaxSize) + "]");
   const std::filesystem::path cache = options.cache.empty() ? std::filesystem::path("build/bench-cache")
                                                             : options.cache;
 
@@ -245,15 +276,60 @@ std::vector<BenchResult> run_bench(const BenchOptions& options) {
                                                   scene::resolved_gamma(scene), scene.contact.clip_attraction);
     const AnyStepper stepper = scene.integrator.stepper == "velocity_verlet" ? AnyStepper{OdeintVerlet{}}
                                                                              : AnyStepper{HalfStep{}};
-    results.push_back(std::visit(
+    std::vector<BenchResult> timed = std::visit(
         [&](const auto& l, const auto& s) {
           using Law = std::decay_t<decltype(l)>;
           using Stepper = std::decay_t<decltype(s)>;
           return BenchRun<Law, Stepper>(scene, spec, options, l).run();
         },
-        law, stepper));
+        law, stepper);
+    results.insert(results.end(), timed.begin(), timed.end());
   }
   return results;
+}
+
+std::vector<BenchSpeedup> bench_speedups(const std::vector<BenchResult>& results) {
+  const auto median = [](std::vector<double> x) {
+    if (x.empty()) return 0.0;
+    std::sort(x.begin(), x.end());
+    const std::size_t h = x.size() / 2;
+    return x.size() % 2 == 1 ? x[h] : 0.5 * (x[h - 1] + x[h]);
+  };
+  std::vector<BenchSpeedup> out;
+  std::vector<std::string> names;
+  for (const auto& r : results)
+    if (std::find(names.begin(), names.end(), r.name) == names.end()) names.push_back(r.name);
+  for (const auto& name : names) {
+    // Thread counts in the order of round 0, the first being the reference.
+    std::vector<int> counts;
+    for (const auto& r : results)
+      if (r.name == name && r.round == 0) counts.push_back(r.threads);
+    const auto rate = [&](int threads, std::int64_t round) {
+      for (const auto& r : results)
+        if (r.name == name && r.threads == threads && r.round == round) return r.steps_per_second;
+      return 0.0;
+    };
+    std::int64_t rounds = 0;
+    for (const auto& r : results)
+      if (r.name == name) rounds = std::max(rounds, r.round + 1);
+    std::vector<double> first;
+    for (std::int64_t k = 0; k < rounds; ++k) first.push_back(rate(counts.front(), k));
+    const double first_median = median(first);
+    for (const int threads : counts) {
+      BenchSpeedup s;
+      s.name = name;
+      s.threads = threads;
+      std::vector<double> rates;
+      for (std::int64_t k = 0; k < rounds; ++k) {
+        rates.push_back(rate(threads, k));
+        s.round_ratios.push_back(first[static_cast<std::size_t>(k)] > 0 ? rates.back() / first[static_cast<std::size_t>(k)] : 0.0);
+      }
+      s.median_steps_per_second = median(rates);
+      s.ratio = first_median > 0 ? s.median_steps_per_second / first_median : 0.0;
+      out.push_back(std::move(s));
+    }
+  }
+  return out;
 }
 
 std::string bench_json(const std::vector<BenchResult>& results) {
@@ -272,29 +348,37 @@ std::string bench_json(const std::vector<BenchResult>& results) {
     j.field("integration", t.integration / total).field("observables", t.observables / total);
     j.field("other", t.other / total).end_object();
     j.field("prepared_file", r.prepared_file.string()).field("prepared_reused", r.prepared_reused);
+    j.field("round", r.round);
     j.end_object();
+  }
+  j.end_array().key("speedups").begin_array();
+  for (const auto& s : bench_speedups(results)) {
+    j.begin_object().field("name", s.name).field("threads", s.threads);
+    j.field("median_steps_per_second", s.median_steps_per_second).field("ratio", s.ratio);
+    j.key("round_ratios").array(s.round_ratios).end_object();
   }
   return j.end_array().end_object().str();
 }
 
 std::string bench_table(const std::vector<BenchResult>& results) {
   std::string out = "# dilatancy-sim " + std::string(core::build_info::version) +
-                    " bench: sheared scene (U = 14, gamma' = 10 unless --set), 1 thread\n";
+                    " bench: sheared scene (U = 14, gamma' = 10 unless --set)\n";
   char line[320];
-  std::snprintf(line, sizeof line, "%-13s %6s %6s %5s %7s %9s %9s %4s %8s %7s | %6s %6s %6s %6s %6s %6s\n", "case",
-                "N", "law", "Lx", "steps", "steps/s", "ns/(N*st)", "cpu%", "rebuilds", "pairs/N", "forces", "nb-chk",
-                "nb-reb", "integr", "observ", "other");
+  std::snprintf(line, sizeof line, "%-13s %6s %6s %5s %3s %5s %7s %9s %9s %4s %8s %7s | %6s %6s %6s %6s %6s %6s\n",
+                "case", "N", "law", "Lx", "thr", "round", "steps", "steps/s", "ns/(N*st)", "cpu%", "rebuilds",
+                "pairs/N", "forces", "nb-chk", "nb-reb", "integr", "observ", "other");
   out += line;
   for (const auto& r : results) {
     const auto& t = r.time;
     const double pct = t.total > 0 ? 100.0 / t.total : 0.0;
     std::snprintf(line, sizeof line,
-                  "%-13s %6lld %6s %5.0f %7lld %9.0f %9.2f %4.0f %8lld %7.2f | %5.1f%% %5.1f%% %5.1f%% %5.1f%% %5.1f%% "
-                  "%5.1f%%\n",
-                  r.name.c_str(), static_cast<long long>(r.N), r.law.c_str(), r.Lx, static_cast<long long>(r.steps),
-                  r.steps_per_second, r.ns_per_grain_step, 100.0 * r.cpu_use, static_cast<long long>(r.rebuilds),
-                  r.listed_pairs_per_grain, t.forces * pct, t.neighbor_check * pct, t.neighbor_rebuild * pct,
-                  t.integration * pct, t.observables * pct, t.other * pct);
+                  "%-13s %6lld %6s %5.0f %3d %5lld %7lld %9.0f %9.2f %4.0f %8lld %7.2f | %5.1f%% %5.1f%% %5.1f%% "
+                  "%5.1f%% %5.1f%% %5.1f%%\n",
+                  r.name.c_str(), static_cast<long long>(r.N), r.law.c_str(), r.Lx, r.threads,
+                  static_cast<long long>(r.round), static_cast<long long>(r.steps), r.steps_per_second,
+                  r.ns_per_grain_step, 100.0 * r.cpu_use, static_cast<long long>(r.rebuilds), r.listed_pairs_per_grain,
+                  t.forces * pct, t.neighbor_check * pct, t.neighbor_rebuild * pct, t.integration * pct,
+                  t.observables * pct, t.other * pct);
     out += line;
   }
   out +=
@@ -302,7 +386,22 @@ std::string bench_table(const std::vector<BenchResult>& results) {
       "# (every step) and rebuilds; integr: the stepper's vector updates + energy account; observ: the\n"
       "# samples (every run.sample_dt: finite check, energies, profiles); other: the loop, clock reads;\n"
       "# pairs/N: Verlet-list pairs (grain-grain + grain-wall) per grain at the end; cpu%: CPU time\n"
-      "# over wall time of the timed steps (below 100: descheduled by other load)\n";
+      "# over wall time of the timed steps, per thread (below 100: descheduled by other load)\n";
+  const std::vector<BenchSpeedup> speedups = bench_speedups(results);
+  bool several = false;
+  for (const auto& s : speedups) several = several || s.threads != speedups.front().threads;
+  if (!several) return out;
+  out += "# thread counts side by side (median steps/s over the rounds; ratio to the first count)\n";
+  for (const auto& s : speedups) {
+    std::string rounds;
+    for (const double x : s.round_ratios) {
+      std::snprintf(line, sizeof line, "%s%.3f", rounds.empty() ? "" : " / ", x);
+      rounds += line;
+    }
+    std::snprintf(line, sizeof line, "%-13s threads %2d  %9.0f steps/s  ratio %.3f  (rounds: %s)\n", s.name.c_str(),
+                  s.threads, s.median_steps_per_second, s.ratio, rounds.c_str());
+    out += line;
+  }
   return out;
 }
 

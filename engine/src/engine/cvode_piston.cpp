@@ -15,20 +15,15 @@
 #include <utility>
 
 #include "dilatancy/core/error.hpp"
+#include "sundials_handles.hpp"
 #include "dilatancy/core/json_writer.hpp"
 
 namespace dilatancy::piston {
 
 namespace {
 
-std::string num(double v) { return core::format_double(v); }
-
-void require(bool ok, const char* field, double value, const char* expected) {
-  if (ok) return;
-  std::string message = field;
-  message.append(" = ").append(num(value)).append(": ").append(expected);
-  throw core::ConfigError(message);
-}
+using sundials::num;
+using sundials::require;
 
 /// CVODE's name for a return flag (it mallocs the string; we free it).
 std::string flag_name(int flag) {
@@ -38,27 +33,15 @@ std::string flag_name(int flag) {
   return out;
 }
 
-// One deleter per SUNDIALS object kind, each called once by its unique_ptr.
-struct ContextFree {
-  void operator()(SUNContext c) const noexcept { SUNContext_Free(&c); }
-};
-struct VectorFree {
-  void operator()(N_Vector v) const noexcept { N_VDestroy(v); }
-};
-struct MatrixFree {
-  void operator()(SUNMatrix m) const noexcept { SUNMatDestroy(m); }
-};
-struct LinearSolverFree {
-  void operator()(SUNLinearSolver s) const noexcept { SUNLinSolFree(s); }
-};
+// The solver's own object kind; the shared ones are in sundials_handles.hpp.
 struct CvodeFree {
   void operator()(void* mem) const noexcept { CVodeFree(&mem); }
 };
 
-using ContextHandle = std::unique_ptr<std::remove_pointer_t<SUNContext>, ContextFree>;
-using VectorHandle = std::unique_ptr<std::remove_pointer_t<N_Vector>, VectorFree>;
-using MatrixHandle = std::unique_ptr<std::remove_pointer_t<SUNMatrix>, MatrixFree>;
-using LinearSolverHandle = std::unique_ptr<std::remove_pointer_t<SUNLinearSolver>, LinearSolverFree>;
+using sundials::ContextHandle;
+using sundials::VectorHandle;
+using sundials::MatrixHandle;
+using sundials::LinearSolverHandle;
 using CvodeHandle = std::unique_ptr<void, CvodeFree>;
 
 }  // namespace

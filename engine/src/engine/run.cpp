@@ -63,6 +63,13 @@ void require_finite(const state::Coords& q, const state::Coords& v, std::size_t 
   }
 }
 
+/// The scene as a checkpoint records it: without integrator.threads, which does not change a
+/// bit of the run, so a run may be resumed on another thread count.
+std::string checkpoint_scene_text(scene::SceneConfig scene) {
+  scene.integrator.threads = scene::IntegratorConfig{}.threads;
+  return scene::to_toml(scene);
+}
+
 /// Figures in messages: four significant digits.
 std::string short_number(double v) {
   char text[32];
@@ -135,7 +142,7 @@ class ShearRun {
     std::optional<io::Checkpoint> checkpoint;
     std::error_code ec;
     if (options_.resume && std::filesystem::exists(ckpt_file, ec)) checkpoint = io::read_checkpoint(ckpt_file);
-    const std::string scene_text = scene::to_toml(scene_);
+    const std::string scene_text = checkpoint_scene_text(scene_);
     if (checkpoint && checkpoint->texts["scene"] != scene_text)
       throw core::ConfigError(ckpt_file.string() + ": the checkpoint was written for another scene "
                               "(different parameters or --set values); rerun without --resume or "
@@ -198,6 +205,7 @@ class ShearRun {
     summary.stability_warnings = report_.decision.warnings;
 
     Simulation<Law, Stepper> sim(geometry, law_, dt, scene_.integrator.skin, q, v);
+    sim.set_threads(static_cast<std::size_t>(scene_.integrator.threads));
     const auto total_steps = std::llround(scene_.run.duration / dt);
     const auto sample_every = std::max<long long>(1, std::llround(scene_.run.sample_dt / dt));
     const auto snapshot_every = std::max<long long>(sample_every, std::llround(scene_.run.snapshot_dt / dt));

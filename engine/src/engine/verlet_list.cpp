@@ -69,11 +69,37 @@ void VerletList::rebuild(const state::Coords& q, const state::Grains& grains, co
   const auto p = state::components(q, n);
   const auto& R = grains.radius;
   const double skin = skin_;
-  PairIndices& out = pairs_.grains;
-  out.clear();
-  cells_.for_each_candidate_pair([&](std::uint32_t i, std::uint32_t j) {
-    if (within(box.dx(p.x[i], p.x[j]), p.y[i] - p.y[j], R[i] + R[j] + skin)) out.push_back(i, j);
-  });
+  const auto collect = [&](std::size_t cell_begin, std::size_t cell_end, PairIndices& out) {
+    out.clear();
+    cells_.for_each_candidate_pair_from(cell_begin, cell_end, [&](std::uint32_t i, std::uint32_t j) {
+      if (within(box.dx(p.x[i], p.x[j]), p.y[i] - p.y[j], R[i] + R[j] + skin)) out.push_back(i, j);
+    });
+  };
+  const std::size_t chunks = team_ == nullptr ? 1 : team_->size();
+  if (chunks == 1) {
+    collect(0, cells_.cell_count(), pairs_.grains);
+  } else {
+    // Chunk c collects the pairs met from its run of cells (about n/chunks grains each) into
+    // its own list; joined in chunk order they are the one-thread list, pair for pair.
+    std::vector<std::size_t>& cut = cell_cuts_;
+    cut.assign(chunks + 1, cells_.cell_count());
+    cut[0] = 0;
+    std::size_t grains_before = 0, m = 1;
+    for (std::size_t c = 0; c < cells_.cell_count() && m < chunks; ++c) {
+      while (m < chunks && grains_before >= n * m / chunks) cut[m++] = c;
+      grains_before += cells_.grains_in(c).size();
+    }
+    chunk_pairs_.resize(chunks);
+    team_->run(chunks, [&](std::size_t chunk) {
+      collect(cut[chunk], cut[chunk + 1], chunk == 0 ? pairs_.grains : chunk_pairs_[chunk]);
+    });
+    PairIndices& out = pairs_.grains;
+    for (std::size_t k = 1; k < chunks; ++k) {
+      const PairIndices& part = chunk_pairs_[k];
+      out.first.insert(out.first.end(), part.first.begin(), part.first.end());
+      out.second.insert(out.second.end(), part.second.begin(), part.second.end());
+    }
+  }
 
   collect_wall_pairs(q, grains, bottom, 0.0, 0.0, r_max, pairs_.bottom);
   collect_wall_pairs(q, grains, top, piston_x_offset, piston_y, r_max, pairs_.top);
@@ -155,24 +181,37 @@ bool VerletList::stale_at(const state::Coords& q, const state::Coords* v, double
   const std::size_t n = grain_count_built_;
   const auto now = state::components(q, n);
   const auto then = state::components(q_built_, n);
-  bool moved_far = false;
   // Written without an early exit: the loop is one pass over 2N doubles and stays branch-light;
   // !(d² <= limit²) also catches NaN.
-  if (v == nullptr) {
-    for (std::size_t i = 0; i < n; ++i) {
-      const double dx = box_.dx(now.x[i], then.x[i]);
-      const double dy = now.y[i] - then.y[i];
-      moved_far |= !(dx * dx + dy * dy <= limit2);
+  const auto moved_far = [&](std::size_t begin, std::size_t end) {
+    bool far = false;
+    if (v == nullptr) {
+      for (std::size_t i = begin; i < end; ++i) {
+        const double dx = box_.dx(now.x[i], then.x[i]);
+        const double dy = now.y[i] - then.y[i];
+        far |= !(dx * dx + dy * dy <= limit2);
+      }
+    } else {
+      const auto vel = state::components(*v, n);
+      for (std::size_t i = begin; i < end; ++i) {
+        const double dx = box_.dx(now.x[i] + vel.x[i] * dt, then.x[i]);
+        const double dy = now.y[i] + vel.y[i] * dt - then.y[i];
+        far |= !(dx * dx + dy * dy <= limit2);
+      }
     }
-  } else {
-    const auto vel = state::components(*v, n);
-    for (std::size_t i = 0; i < n; ++i) {
-      const double dx = box_.dx(now.x[i] + vel.x[i] * dt, then.x[i]);
-      const double dy = now.y[i] + vel.y[i] * dt - then.y[i];
-      moved_far |= !(dx * dx + dy * dy <= limit2);
-    }
-  }
-  return moved_far;
+    return far;
+  };
+  if (team_ == nullptr || team_->size() == 1) return moved_far(0, n);
+  // A yes/no per grain, OR-ed: the answer cannot depend on how the grains are cut.
+  const std::size_t chunks = team_->size();
+  chunk_moved_far_.assign(chunks, 0);
+  team_->run(chunks, [&](std::size_t chunk) {
+    const auto [begin, end] = parallel::ThreadTeam::chunk(n, chunk, chunks);
+    chunk_moved_far_[chunk] = moved_far(begin, end) ? 1 : 0;
+  });
+  for (const auto far : chunk_moved_far_)
+    if (far != 0) return true;
+  return false;
 }
 
 }  // namespace dilatancy::neighbor

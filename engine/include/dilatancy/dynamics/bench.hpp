@@ -1,12 +1,17 @@
 #pragma once
-/// `dilatancy-sim bench`: the speed of the sheared paper scene on one core (a bench, not a
-/// test). Each case is the built-in scene with a few overrides (N, Lx, law), started from its
+/// `dilatancy-sim bench`: the speed of the sheared paper scene (a bench, not a test). Each case is the built-in scene with a few overrides (N, Lx, law), started from its
 /// prepared packing (kept in a cache folder and reused), warmed up, then timed for a fixed
 /// number of steps with the observables sampled at the scene's cadence exactly as `run`
 /// samples them, but without the HDF5 output. The step is split into force evaluation,
 /// neighbour-list checks and rebuilds, integration (the rest of the stepper's step and the
 /// energy account) and observables; "other" is the loop itself, so the parts add up to the
 /// timed wall time.
+///
+/// Thread counts (`--threads 1,2`, `--repeat R`): after its warm-up a case times R rounds of
+/// `steps` steps per thread count, alternating the counts within a round (in reverse order
+/// every other round), all on the one trajectory. As the step gives the same bits with any
+/// count (granular_system.hpp), every chunk continues the same run, and the ratio of the counts'
+/// medians is measured side by side under the same load.
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -34,6 +39,9 @@ struct BenchOptions {
   std::filesystem::path cache;   // prepared packings (empty: build/bench-cache)
   std::vector<std::string> only; // case names to run (empty: all)
   std::vector<std::string> overrides;  // extra --set table.key=value for every case
+  /// Thread counts to time, alternating (empty: the scene's integrator.threads, default 1).
+  std::vector<std::int64_t> threads;
+  std::int64_t repeat = 1;       // rounds of timed chunks per case (≥ 1)
   /// Progress lines (preparation, warm-up), to stderr by the caller; may be empty.
   std::function<void(const std::string&)> log;
 };
@@ -55,6 +63,7 @@ struct BenchResult {
   double Lx = 0.0;
   std::string law;
   int threads = 1;
+  std::int64_t round = 0;        // 0 … repeat − 1: which round of timed chunks
   std::int64_t warmup = 0, steps = 0, samples = 0;
   std::int64_t rebuilds = 0;     // neighbour-list rebuilds during the timed steps
   double contacts_per_grain = 0.0;  // 2 × contacts / N at the last sample
@@ -69,14 +78,27 @@ struct BenchResult {
   double warmup_seconds = 0.0;
 };
 
-/// Runs the cases in order. Throws core::ConfigError for an unknown case name or bad option.
+/// Runs the cases in order: one result per case, round and thread count, in the order timed.
+/// Throws core::ConfigError for an unknown case name or bad option.
 [[nodiscard]] std::vector<BenchResult> run_bench(const BenchOptions& options);
+
+/// One case at one thread count over the rounds: the median steps/s and its ratio to the
+/// median of the first thread count timed (the same case), with each round's ratio.
+struct BenchSpeedup {
+  std::string name;
+  int threads = 1;
+  double median_steps_per_second = 0.0;
+  double ratio = 1.0;                 // median / median of the first thread count
+  std::vector<double> round_ratios;   // steps/s / steps/s of the first count, round by round
+};
+[[nodiscard]] std::vector<BenchSpeedup> bench_speedups(const std::vector<BenchResult>& results);
 
 /// `--json`: {"version", "cases": [{"name", "N", "law", "threads", "steps_per_second",
 /// "ns_per_grain_step", "cpu_use", "Lx", "steps", "warmup", "seconds", "samples", "rebuilds",
 /// "contacts_per_grain", "listed_pairs_per_grain", "fractions": {"forces", "neighbor_check",
 /// "neighbor_rebuild", "integration", "observables", "other"}, "prepared_file",
-/// "prepared_reused"}, …]}, the fractions of the timed wall time summing to 1.
+/// "prepared_reused", "round"}, …], "speedups": [{"name", "threads", "median_steps_per_second",
+/// "ratio", "round_ratios"}, …]}, the fractions of the timed wall time summing to 1.
 [[nodiscard]] std::string bench_json(const std::vector<BenchResult>& results);
 /// The same as a table, one line per case, with the breakdown in percent.
 [[nodiscard]] std::string bench_table(const std::vector<BenchResult>& results);

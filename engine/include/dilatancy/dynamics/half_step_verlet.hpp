@@ -17,10 +17,12 @@
 /// std::ref (odeint takes it by value), the state a std::pair of references to q and v, laid out
 /// [x_0..x_{n-1} | y_0..y_{n-1}] (STYLE P3). The acceleration is stored between steps; call
 /// reset() whenever the force field changes outside the stepper (STYLE P4).
+///
+/// The default algebra is parallel::TeamAlgebra: odeint's range algebra, whose element-wise
+/// loops can be cut across a thread team (algebra().team) with the same bits.
 #include <type_traits>
 #include <utility>
 
-#include <boost/numeric/odeint/algebra/algebra_dispatcher.hpp>
 #include <boost/numeric/odeint/algebra/operations_dispatcher.hpp>
 #include <boost/numeric/odeint/stepper/base/algebra_stepper_base.hpp>
 #include <boost/numeric/odeint/stepper/stepper_categories.hpp>
@@ -30,15 +32,18 @@
 #include <boost/numeric/odeint/util/state_wrapper.hpp>
 #include <boost/numeric/odeint/util/unwrap_reference.hpp>
 
+#include "dilatancy/parallel/team_algebra.hpp"
+
 namespace dilatancy::dynamics {
 
 namespace odeint = boost::numeric::odeint;
 
 /// Template parameters as odeint's velocity_verlet (Coor, Velocity, Value, Acceleration, Time,
-/// TimeSq, Algebra, Operations, Resizer), so the two are interchangeable in integrate_const.
+/// TimeSq, Algebra, Operations, Resizer), so the two are interchangeable in integrate_const;
+/// the default Algebra differs (see above).
 template <class Coor, class Velocity = Coor, class Value = double, class Acceleration = Coor,
           class Time = Value, class TimeSq = Time,
-          class Algebra = typename odeint::algebra_dispatcher<Coor>::algebra_type,
+          class Algebra = parallel::TeamAlgebra,
           class Operations = typename odeint::operations_dispatcher<Coor>::operations_type,
           class Resizer = odeint::initially_resizer>
 class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> {

@@ -47,6 +47,7 @@ PreparedState run_preparation(const scene::SceneConfig& s, const SceneGeometry& 
   compress.U = 0.0;
   Simulation<Law, Stepper> sim(compress, law, dt, s.integrator.skin, std::move(q0),
                                state::Coords(compress.state_size(), 0.0));
+  sim.set_threads(static_cast<std::size_t>(s.integrator.threads));  // the same bits with any count
   sim.system().set_drag(cfg.compress_drag);
   const std::size_t n = compress.grain_count();
   const std::size_t iy = compress.piston_y_index();

@@ -3,6 +3,12 @@
 /// step, and the energy account the balance needs. Phases (preparation, shear) change the
 /// scene's constants between steps and call forces_changed().
 ///
+/// Threads (integrator.threads): set_threads(T) gives the step a persistent team of T threads,
+/// shared by the force evaluation (granular_system.hpp), the neighbour check and search
+/// (verlet_list.hpp) and the stepper's element-wise updates (parallel/team_algebra.hpp, for
+/// HalfStepVerlet); the piston, the CVODE sub-steps and the energy account stay on the calling
+/// thread. Each part keeps the order of its sums, so a run is the same bit for bit with any T.
+///
 /// Timing (for `dilatancy-sim bench` only): the third template parameter is NoStepTiming for
 /// every real run, which compiles to the plain step; StepTiming adds clock reads around the
 /// neighbour check, the rebuild, and each force evaluation (a wrapper around the system handed
@@ -17,6 +23,7 @@
 #include "dilatancy/core/error.hpp"
 #include "dilatancy/dynamics/granular_system.hpp"
 #include "dilatancy/neighbor/verlet_list.hpp"
+#include "dilatancy/parallel/thread_team.hpp"
 #include "dilatancy/piston/cvode_piston.hpp"
 
 namespace dilatancy::dynamics {
@@ -202,6 +209,18 @@ class Simulation {
     stepper_.reset();
   }
 
+  /// The step on `threads` threads from now on (1 … ThreadTeam::kMaxSize, core::ConfigError
+  /// otherwise); the team is made here, once, not per step. The results do not change.
+  void set_threads(std::size_t threads) {
+    std::unique_ptr<parallel::ThreadTeam> team =
+        threads == 1 ? nullptr : std::make_unique<parallel::ThreadTeam>(threads);
+    system_.set_team(team.get());
+    neighbors_.set_team(team.get());
+    if constexpr (requires { stepper_.algebra().team; }) stepper_.algebra().team = team.get();
+    team_ = std::move(team);  // the old team ends here, after nobody refers to it
+  }
+  [[nodiscard]] std::size_t threads() const noexcept { return team_ ? team_->size() : 1; }
+
   /// After changing gravity, load, drag, piston motion or velocities outside the stepper.
   void forces_changed() { stepper_.reset(); }
   /// Resume: the stepper's stored acceleration from a checkpoint.
@@ -255,6 +274,7 @@ class Simulation {
       return 0;
   }
 
+  std::unique_ptr<parallel::ThreadTeam> team_;  // nullptr: one thread
   SceneGeometry geometry_;
   neighbor::VerletList neighbors_;
   GranularSystem<Law> system_;

@@ -86,6 +86,12 @@ class H5Group {
   [[nodiscard]] std::vector<double> read_doubles(std::string_view name) const;
   [[nodiscard]] std::vector<std::int64_t> read_int64s(std::string_view name) const;
   [[nodiscard]] std::vector<std::uint8_t> read_bytes(std::string_view name) const;
+  /// A 1-D dataset of variable-length UTF-8 strings (a table's text column); any bytes but NUL.
+  void write_strings(std::string_view name, std::span<const std::string> values,
+                     const DatasetInfo& info) const;
+  /// A 1-D string dataset, variable-length or fixed-width (its null padding dropped);
+  /// ConfigError naming the file and the dataset when it is not one.
+  [[nodiscard]] std::vector<std::string> read_strings(std::string_view name) const;
   [[nodiscard]] std::vector<std::uint64_t> dims(std::string_view name) const;
 
   /// Creates an empty dataset of shape [0, row_dims...] that grows along its first dimension,

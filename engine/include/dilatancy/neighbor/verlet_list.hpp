@@ -20,6 +20,7 @@
 
 #include "dilatancy/neighbor/cell_list.hpp"
 #include "dilatancy/neighbor/pairs.hpp"
+#include "dilatancy/parallel/thread_team.hpp"
 #include "dilatancy/scene/box.hpp"
 #include "dilatancy/scene/walls.hpp"
 #include "dilatancy/state/state.hpp"
@@ -74,6 +75,11 @@ class VerletList {
   [[nodiscard]] double built_piston_y() const noexcept { return piston_y_built_; }
   [[nodiscard]] const CellList& cells() const noexcept { return cells_; }
 
+  /// Check and rebuild on this team from now on (nullptr or a team of 1: on the calling
+  /// thread); the team must outlive the calls. The lists and the answers are the same, bit for
+  /// bit: the grain-pair search is cut by cells and joined in cell order, the check is an OR.
+  void set_team(parallel::ThreadTeam* team) noexcept { team_ = team; }
+
  private:
   /// A wall row's disks bucketed by x column (CSR), columns ≥ R_max + R_w,max + skin wide.
   struct RowBuckets {
@@ -90,6 +96,10 @@ class VerletList {
   [[nodiscard]] bool stale_at(const state::Coords& q, const state::Coords* v, double dt,
                               double piston_x_offset, double piston_y, double margin) const noexcept;
   double skin_;  // [σ1]
+  parallel::ThreadTeam* team_ = nullptr;  // not owned
+  std::vector<std::size_t> cell_cuts_;       // chunk c searches cells [cut c, cut c+1)
+  std::vector<PairIndices> chunk_pairs_;     // chunks ≥ 1: their part of the grain pairs
+  mutable std::vector<std::uint8_t> chunk_moved_far_;  // the check's answer per chunk
   scene::Box box_{1.0};
   CellList cells_;
   RowBuckets buckets_;

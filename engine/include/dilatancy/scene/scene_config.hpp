@@ -135,6 +135,7 @@ struct IntegratorConfig {
   double skin = 0.3;                         // Verlet-list skin [σ1]
   std::int64_t substeps = 0;  // grain sub-steps per dt; 0 = as many as stability needs
   double max_overlap = 0.2;   // refuse / stop beyond this overlap / smaller diameter
+  std::int64_t threads = 1;   // threads of the step; the results are the same bit for bit
 };
 template <class F>
 void describe(IntegratorConfig& c, F&& field) {
@@ -146,6 +147,9 @@ void describe(IntegratorConfig& c, F&& field) {
   field("max_overlap", c.max_overlap,
         "largest overlap / smaller diameter: refused by the check, stops a run",
         core::Bound{0.0, 1.0, true, false, "a number in (0, 1]"});
+  field("threads", c.threads,
+        "threads of the step (forces, neighbour lists, stepper); results bitwise independent of it",
+        core::Bound{1.0, 64.0, false, false, "an integer in [1, 64]"});
 }
 
 /// [prepare] — SPEC §2: insertion, compression without gravity to P0, settling under gravity

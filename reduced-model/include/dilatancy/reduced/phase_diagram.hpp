@@ -4,6 +4,7 @@
 /// evaluate_point, so a grid point equals the single-point result bit for bit.
 #include <cstdint>
 #include <filesystem>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -42,8 +43,16 @@ struct OutputContext {
   std::string_view command_line;
 };
 
+/// Measured ⟨δ⟩(U, γ) of simulated runs, drawn over the diagram (`phase --table`); written as
+/// /measured/{U, gamma, mean_delta, mean_delta_error} with the attribute `source`.
+struct MeasuredPoints {
+  std::vector<double> U, gamma, mean_delta, mean_delta_error;
+  std::string source;
+};
+
 void write_phase_diagram(const std::filesystem::path& file, const PhaseDiagram& pd,
-                         ModelParameters params, GridConfig grid, const OutputContext& ctx);
+                         ModelParameters params, GridConfig grid, const OutputContext& ctx,
+                         const MeasuredPoints* measured = nullptr);
 void write_scan(const std::filesystem::path& file, const Scan& scan, ModelParameters params,
                 GridConfig grid, const OutputContext& ctx);
 void write_universal(const std::filesystem::path& file, const std::vector<double>& u,

@@ -1,0 +1,109 @@
+#pragma once
+/// A persistent team of threads for the engine's step (integrator.threads, issue 5).
+///
+/// run(chunks, work) calls work(c) once for every chunk c in [0, chunks) and returns when all
+/// have returned. The calling thread and the size() − 1 workers (created once, with the team)
+/// take chunks in turn, each the next one not yet taken: so when a worker is late (descheduled
+/// on a busy machine) the caller takes its chunks instead of waiting for it. What a chunk
+/// computes must therefore depend on c alone, never on who runs it or when; the engine cuts
+/// its loops into fixed contiguous chunks (chunk()), one per member, and keeps the order of
+/// every sum (granular_system.hpp), so its results are the same bit for bit on any team.
+///
+/// A step makes a handful of runs of a few microseconds each, so the workers do not go to
+/// sleep between them: they spin for up to kSpinSeconds (the gaps inside a step are shorter)
+/// and then sleep on a futex (std::atomic::wait), so a team that is not in use costs no CPU.
+/// Everything written by work(c) is visible to the caller when run() returns.
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <exception>
+#include <mutex>
+#include <thread>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+namespace dilatancy::parallel {
+
+/// A flag that one chunk of a run raises for a later chunk of the same run, which may wait
+/// for it: chunks are taken in increasing order, so the chunk waited for has been taken and is
+/// running or done, never queued behind its waiter (a chunk must not wait for a later one).
+/// Values are stamps, one per run, so a flag is never reset. Copies start lowered: a flag is
+/// scratch of one run, not state.
+class Signal {
+ public:
+  Signal() = default;
+  Signal(const Signal&) noexcept {}
+  Signal& operator=(const Signal&) noexcept { return *this; }
+  /// Release: what the raising chunk wrote is visible to a waiter that returns.
+  void raise(std::uint32_t stamp) noexcept;
+  /// Returns once raise(stamp) has been called: spins, then sleeps.
+  void await(std::uint32_t stamp) const noexcept;
+
+ private:
+  std::atomic<std::uint32_t> stamp_{0};
+};
+
+class ThreadTeam {
+ public:
+  /// The largest team, and the most chunks of one run: integrator.threads is validated
+  /// against it.
+  static constexpr std::size_t kMaxSize = 64;
+  /// How long a waiting thread spins before it sleeps [s].
+  static constexpr double kSpinSeconds = 2e-4;
+
+  /// 1 ≤ size ≤ kMaxSize (core::ConfigError otherwise); starts size − 1 workers.
+  explicit ThreadTeam(std::size_t size);
+  ~ThreadTeam();
+  ThreadTeam(const ThreadTeam&) = delete;  // workers refer to *this
+  ThreadTeam& operator=(const ThreadTeam&) = delete;
+
+  [[nodiscard]] std::size_t size() const noexcept { return size_; }
+
+  /// work(c) for every c in [0, chunks), chunks ≤ kMaxSize; returns when all have finished.
+  /// An exception thrown by a chunk is rethrown here after all have finished (the first one
+  /// caught, if several throw).
+  template <class Work>
+  void run(std::size_t chunks, Work&& work) {
+    if (size_ == 1 || chunks <= 1) {
+      for (std::size_t c = 0; c < chunks; ++c) work(c);
+      return;
+    }
+    using W = std::remove_reference_t<Work>;
+    dispatch(chunks, const_cast<void*>(static_cast<const void*>(&work)),
+             [](void* context, std::size_t chunk) { (*static_cast<W*>(context))(chunk); });
+  }
+
+  /// Chunk `chunk`'s share [begin, end) of `count` items cut into `chunks` contiguous pieces
+  /// whose sizes differ by at most one, in chunk order.
+  [[nodiscard]] static std::pair<std::size_t, std::size_t> chunk(std::size_t count, std::size_t chunk,
+                                                                 std::size_t chunks) noexcept {
+    return {count * chunk / chunks, count * (chunk + 1) / chunks};
+  }
+
+ private:
+  using Invoke = void (*)(void*, std::size_t);
+  void dispatch(std::size_t chunks, void* context, Invoke invoke);
+  /// Runs chunks of job `generation` until none is left untaken.
+  void take_chunks(std::uint32_t generation) noexcept;
+  void work_loop();
+
+  std::size_t size_;
+  // The current job. Written by the caller only while no chunk is taken or running, read by a
+  // thread only after it has taken a chunk of that job (claim_ orders the two).
+  void* context_ = nullptr;
+  Invoke invoke_ = nullptr;
+  std::mutex error_mutex_;
+  std::exception_ptr error_;
+  // Each counter on its own cache line: the threads poll them.
+  /// [generation:32 | chunks:16 | next chunk:16]: taking chunk k is one compare-and-swap of
+  /// next from k to k + 1 under the same generation, so a late thread cannot take a chunk of a
+  /// job that is over.
+  alignas(64) std::atomic<std::uint64_t> claim_{0};
+  alignas(64) std::atomic<std::uint32_t> done_{0};        // chunks of the current job finished
+  alignas(64) std::atomic<std::uint32_t> generation_{0};  // one more per job; workers wait on it
+  std::atomic<bool> stopping_{false};
+  std::vector<std::thread> workers_;
+};
+
+}  // namespace dilatancy::parallel

@@ -1,0 +1,230 @@
+// integrator.threads (issue 5): the step on a thread team gives the same bits as on one thread.
+//
+// The force loop cuts the grain-pair list into one range per thread and defers the
+// contributions to grains an earlier range also touches (granular_system.hpp); the neighbour
+// search is cut by cells and the staleness check by grains (verlet_list.cpp); the stepper's
+// element-wise updates by elements (team_algebra.hpp). Each keeps the order of its sums, so the
+// comparison here is exact (==, bit for bit), not a tolerance: any reordering of a floating-
+// point sum would show up within a few steps of a chaotic, dense, sheared scene.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <boost/numeric/odeint/stepper/velocity_verlet.hpp>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <random>
+#include <stdexcept>
+#include <vector>
+
+#include "dilatancy/contact/hertz.hpp"
+#include "dilatancy/contact/hooke.hpp"
+#include "dilatancy/core/error.hpp"
+#include "dilatancy/dynamics/half_step_verlet.hpp"
+#include "dilatancy/dynamics/scene_geometry.hpp"
+#include "dilatancy/dynamics/simulation.hpp"
+#include "dilatancy/parallel/thread_team.hpp"
+#include "dilatancy/scene/walls.hpp"
+
+namespace {
+
+using dilatancy::dynamics::SceneGeometry;
+using dilatancy::dynamics::Simulation;
+using dilatancy::parallel::ThreadTeam;
+using dilatancy::state::Coords;
+
+using HalfStep = dilatancy::dynamics::HalfStepVerlet<Coords>;
+using OdeintVerlet = boost::numeric::odeint::velocity_verlet<Coords>;
+
+// ---------------------------------------------------------------------------------------------
+// The team itself.
+
+TEST(ThreadTeam, RunsEveryChunkOnceAndRethrowsAChunksException) {
+  for (const std::size_t size : {std::size_t{1}, std::size_t{2}, std::size_t{3}}) {
+    ThreadTeam team(size);
+    EXPECT_EQ(team.size(), size);
+    for (const std::size_t chunks : {std::size_t{0}, std::size_t{1}, size, 2 * size + 1, ThreadTeam::kMaxSize}) {
+      for (int round = 0; round < 100; ++round) {
+        std::vector<std::atomic<int>> calls(chunks);
+        team.run(chunks, [&](std::size_t c) { calls[c].fetch_add(1); });
+        for (const auto& c : calls) ASSERT_EQ(c.load(), 1) << size << " threads, " << chunks << " chunks";
+      }
+    }
+    // A chunk throws; run() rethrows after every chunk has finished, and the team still works.
+    std::atomic<int> finished{0};
+    EXPECT_THROW(team.run(size + 1,
+                          [&](std::size_t c) {
+                            if (c == 1) throw std::runtime_error("chunk failed");
+                            finished.fetch_add(1);
+                          }),
+                 std::runtime_error);
+    EXPECT_EQ(finished.load(), static_cast<int>(size));
+    std::atomic<int> after{0};
+    team.run(size, [&](std::size_t) { after.fetch_add(1); });
+    EXPECT_EQ(after.load(), static_cast<int>(size));
+  }
+  EXPECT_THROW(ThreadTeam(0), dilatancy::core::ConfigError);
+  EXPECT_THROW(ThreadTeam(ThreadTeam::kMaxSize + 1), dilatancy::core::ConfigError);
+}
+
+TEST(ThreadTeam, ChunksCoverTheRangeInOrder) {
+  for (std::size_t count : {0u, 1u, 7u, 1000u}) {
+    for (std::size_t parts : {1u, 2u, 3u, 64u}) {
+      std::size_t next = 0;
+      for (std::size_t m = 0; m < parts; ++m) {
+        const auto [begin, end] = ThreadTeam::chunk(count, m, parts);
+        EXPECT_EQ(begin, next);
+        EXPECT_LE(end - begin, count / parts + 1);
+        next = end;
+      }
+      EXPECT_EQ(next, count);
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The step.
+
+/// A compressed layer between both wall rows: a triangular lattice of `rows` × `columns` disks
+/// of diameter 1 at spacing 0.99 (every neighbour pair overlaps by ~0.01, jittered by up to
+/// ±0.003), so nearly every grain has six contacts and the contact network is one connected
+/// piece; random velocities up to v_max, gravity, the free piston (M = 10, P = 1) pressing on
+/// the top row and sheared at U = 5. Monodisperse: the lattice is the point, not the mixture.
+struct Scene {
+  SceneGeometry geometry;
+  Coords q, v;
+};
+Scene compressed_sheared_layer(std::uint64_t seed, std::size_t rows, std::size_t columns, double v_max) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  constexpr double a = 0.99;  // lattice spacing [σ1]
+  const double Lx = a * static_cast<double>(columns);
+  Scene sc;
+  SceneGeometry& s = sc.geometry;
+  s.box = dilatancy::scene::Box{Lx};
+  s.bottom = dilatancy::scene::make_wall_row(Lx, rng);
+  s.top = dilatancy::scene::make_wall_row(Lx, rng);
+  s.g = 1.0;
+  s.piston_free = true;
+  s.piston_mass = 10.0;
+  s.piston_load = 1.0 * Lx;
+  s.U = 5.0;
+  const std::size_t n = rows * columns;
+  s.grains.radius.assign(n, 0.5);
+  s.grains.species.assign(n, 0);
+  Coords x(n), y(n);
+  // Bottom disks reach y ≤ 1 (R ≤ 1): the first row overlaps the largest by at most 0.05.
+  const double y0 = 1.45, row_step = a * std::sqrt(3.0) / 2.0;
+  for (std::size_t r = 0; r < rows; ++r) {
+    for (std::size_t c = 0; c < columns; ++c) {
+      const std::size_t i = r * columns + c;
+      x[i] = s.box.wrap(a * (static_cast<double>(c) + 0.5 * static_cast<double>(r % 2)) + 0.003 * unit(rng));
+      y[i] = y0 + row_step * static_cast<double>(r) + 0.003 * unit(rng);
+    }
+  }
+  sc.q = x;
+  sc.q.insert(sc.q.end(), y.begin(), y.end());
+  sc.q.push_back(0.0);                                                 // X
+  sc.q.push_back(y0 + row_step * static_cast<double>(rows - 1) + 1.45);  // Y: on the top row
+  for (std::size_t k = 0; k < 2 * n; ++k) sc.v.push_back(v_max * unit(rng));
+  sc.v.push_back(s.U);
+  sc.v.push_back(0.0);
+  return sc;
+}
+
+/// The state after `steps` steps on `threads` threads, and what the test needs to know about
+/// the run.
+struct Outcome {
+  Coords q, v;
+  std::vector<double> account;           // the five integrated powers
+  std::vector<double> totals;            // ForceTotals of the last evaluation
+  std::vector<std::uint32_t> pairs;      // the grain-pair list at the end, in order
+  std::uint64_t rebuilds = 0;
+  std::size_t deferred = 0;              // Σ deferred contributions over the steps
+};
+
+template <class Law, class Stepper>
+Outcome run(const Scene& sc, Law law, std::size_t threads, int steps, double drag) {
+  Simulation<Law, Stepper> sim(sc.geometry, law, 1e-4, 0.1, sc.q, sc.v);
+  sim.set_threads(threads);
+  EXPECT_EQ(sim.threads(), threads);
+  if (drag != 0.0) sim.set_drag(drag);
+  Outcome o;
+  for (int k = 0; k < steps; ++k) {
+    sim.step();
+    o.deferred += sim.system().last_deferred_contributions();
+  }
+  o.q = sim.positions();
+  o.v = sim.velocities();
+  const auto& a = sim.account();
+  o.account = {a.work_drive, a.work_load, a.dissipated_grain_grain, a.dissipated_grain_wall, a.dissipated_drag};
+  const auto& t = sim.system().last_totals();
+  o.totals = {t.piston_force_x, t.piston_force_y, t.dissipation_grain_grain, t.dissipation_grain_wall,
+              t.drag_power, t.power_drive, t.power_load};
+  const auto& gg = sim.neighbors().grain_pairs();
+  o.pairs = gg.first;
+  o.pairs.insert(o.pairs.end(), gg.second.begin(), gg.second.end());
+  o.rebuilds = sim.neighbors().rebuild_count();
+  return o;
+}
+
+/// Bit for bit: memcmp, so that even −0.0 against +0.0 or two NaN payloads would differ.
+template <class T>
+bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
+}
+
+template <class Law, class Stepper>
+void expect_thread_count_independent(const Law& law, double drag) {
+  // N = 300 (20 rows of 15), velocity components up to 2, skin 0.1, 1000 steps. Measured
+  // (Hooke, half-step / Hertz, odeint with drag): 28 / 9 list builds (each a new cut of the
+  // list), ~800 listed grain pairs, per step 40 / 59 deferred contributions on 2 threads and
+  // 89 / 114 on 3. Applying one range's deferred list in reverse order, or summing its
+  // dissipation terms apart and subtracting the sum, is caught by the comparisons below.
+  const Scene sc = compressed_sheared_layer(11, 20, 15, 2.0);
+  const int steps = 1000;
+  const Outcome one = run<Law, Stepper>(sc, law, 1, steps, drag);
+  EXPECT_GE(one.rebuilds, 5u);
+  EXPECT_GT(one.account[2], 0.0);  // grain-grain contacts were damped
+  EXPECT_GT(one.account[3], 0.0);  // and grain-wall ones
+  EXPECT_NE(one.account[0], 0.0);  // the grains pushed the sheared piston
+  EXPECT_EQ(one.deferred, 0u);
+  for (const std::size_t threads : {2u, 3u}) {
+    const Outcome many = run<Law, Stepper>(sc, law, threads, steps, drag);
+    EXPECT_GT(many.deferred, 0u) << threads << " threads: the deferred path was never taken";
+    EXPECT_TRUE(same_bits(one.q, many.q)) << threads << " threads: positions differ";
+    EXPECT_TRUE(same_bits(one.v, many.v)) << threads << " threads: velocities differ";
+    EXPECT_TRUE(same_bits(one.account, many.account)) << threads << " threads: energy account differs";
+    EXPECT_TRUE(same_bits(one.totals, many.totals)) << threads << " threads: force totals differ";
+    EXPECT_TRUE(same_bits(one.pairs, many.pairs)) << threads << " threads: neighbour list differs";
+    EXPECT_EQ(one.rebuilds, many.rebuilds);
+  }
+}
+
+TEST(Threads, ShearedDenseSceneIsBitwiseTheSameOnOneTwoAndThreeThreads) {
+  expect_thread_count_independent<dilatancy::contact::Hooke, HalfStep>(dilatancy::contact::Hooke{2e5, 10.0}, 0.0);
+}
+
+TEST(Threads, HertzWithTheOdeintStepperAndDragIsBitwiseTheSame) {
+  // odeint's velocity_verlet keeps its own (serial) algebra: only forces and lists are cut.
+  // The drag (preparation) adds its power in a serial sum after the cut loops.
+  expect_thread_count_independent<dilatancy::contact::Hertz, OdeintVerlet>(dilatancy::contact::Hertz{2e5, 10.0},
+                                                                           0.5);
+}
+
+TEST(Threads, SwitchingTheCountMidRunChangesNothing) {
+  // The bench times chunks of one trajectory at alternating counts: that must be one run.
+  const Scene sc = compressed_sheared_layer(5, 16, 12, 2.0);
+  const dilatancy::contact::Hooke law{2e5, 10.0};
+  const Outcome one = run<dilatancy::contact::Hooke, HalfStep>(sc, law, 1, 400, 0.0);
+  Simulation<dilatancy::contact::Hooke, HalfStep> sim(sc.geometry, law, 1e-4, 0.1, sc.q, sc.v);
+  for (int k = 0; k < 400; ++k) {
+    if (k % 50 == 0) sim.set_threads(k % 100 == 0 ? 2 : 1);
+    sim.step();
+  }
+  EXPECT_TRUE(same_bits(one.q, sim.positions()));
+  EXPECT_TRUE(same_bits(one.v, sim.velocities()));
+  EXPECT_THROW(sim.set_threads(0), dilatancy::core::ConfigError);
+}
+
+}  // namespace
