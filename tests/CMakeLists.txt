@@ -55,7 +55,7 @@ set_tests_properties(cli.sim_end_to_end PROPERTIES LABELS unit TIMEOUT 600)
 # as Slurm array tasks (about 20 s).
 add_test(NAME cli.sweep_end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sweep_cli_test.sh $<TARGET_FILE:dilatancy-sim>
-          ${CMAKE_CURRENT_BINARY_DIR}/sweep_cli_work)
+          ${CMAKE_CURRENT_BINARY_DIR}/sweep_cli_work $<TARGET_FILE:dilatancy-fit>)
 set_tests_properties(cli.sweep_end_to_end PROPERTIES LABELS unit TIMEOUT 300)
 
 # dilatancy-sim precision --quick: the work-precision study on a small scene (about 10 s),

@@ -14,6 +14,7 @@
 set -u
 tool=$1
 work=$2
+fit_tool=${3:-}   # dilatancy-fit, for the collected-table comparisons (skipped when absent)
 source "$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/lib.sh"
 rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
 started=$SECONDS
@@ -138,6 +139,21 @@ r = json.load(open('resume.json'))
 assert r['done'] == 4 and any(p['resumed'] for p in r['points']) and max(p['attempts'] for p in r['points']) >= 2, r
 "
 check "killed and resumed = uninterrupted, bitwise" $py compare.py ref cut $names
+# The collected tables: the same rows, every number bit for bit (the file column names the
+# run inside its own sweep directory, so it is the same too).
+same_table() {  # same_table DIR_A DIR_B
+  "$fit_tool" collect "$1" >/dev/null 2>"$1.collect.err" || return 1
+  "$fit_tool" collect "$2" >/dev/null 2>"$2.collect.err" || return 1
+  $py - "$1/collected.csv" "$2/collected.csv" <<'PYEOF'
+import sys
+a, b = (open(f).read().splitlines() for f in sys.argv[1:3])
+print(f"  collected tables: {len(a) - 1} and {len(b) - 1} rows")
+sys.exit(0 if a == b and len(a) == 5 else 1)
+PYEOF
+}
+if [ -n "$fit_tool" ]; then
+  check "killed and resumed: collected table = uninterrupted one" same_table ref cut
+fi
 check "no point done twice" bash -c '
 for n in '"$names"'; do [ "$(grep -c "ended at .*: done," cut/logs/$n.log)" -eq 1 ] || exit 1; done'
 "$tool" sweep sweep.toml --dir cut --json >again.json 2>/dev/null
@@ -162,6 +178,7 @@ assert all(r['state'] == 'done' and r['attempts'] == '1' for r in rows), rows
 assert [r['rank'] for r in rows] == ['0', '1', '0', '1'], [r['rank'] for r in rows]
 "
   check "mpirun -np 2 = local, bitwise" $py compare.py ref mpi $names
+  if [ -n "$fit_tool" ]; then check "mpirun -np 2: collected table = local one" same_table ref mpi; fi
 else
   fail "mpirun not found (scripts/setup installs openmpi-bin)"
 fi
