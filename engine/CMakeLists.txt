@@ -37,7 +37,7 @@ target_link_libraries(dilatancy_engine PRIVATE SUNDIALS::cvode SUNDIALS::nvecser
 # ARKODE IMEX with matrix-free GMRES for damping-dominated grains (dynamics/imex_grains.hpp).
 target_link_libraries(dilatancy_engine PRIVATE SUNDIALS::arkode SUNDIALS::sunlinsolspgmr)
 
-add_executable(dilatancy-sim apps/dilatancy_sim.cpp apps/precision_command.cpp)
+add_executable(dilatancy-sim apps/dilatancy_sim.cpp apps/precision_command.cpp apps/sweep_refinement.cpp)
 # dilatancy::fit (defined later, in fitting/; it depends on core only): the precision command's
 # error bars of <delta> (block averaging, tau_int).
 target_link_libraries(dilatancy-sim PRIVATE dilatancy::engine dilatancy::fit)

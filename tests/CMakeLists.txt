@@ -116,3 +116,17 @@ add_test(NAME cli.fitcmd_end_to_end
           $<TARGET_FILE:dilatancy-model> $<TARGET_FILE:make_synthetic_table>
           ${CMAKE_CURRENT_BINARY_DIR}/fitcmd_cli_work)
 set_tests_properties(cli.fitcmd_end_to_end PROPERTIES LABELS unit TIMEOUT 120)
+
+# shear.ramp, the hysteresis protocol: U follows the plateaus, each plateau's <delta> matches
+# the series, SIGKILL + resume bitwise (about 15 s).
+add_test(NAME cli.ramp_end_to_end
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/ramp_cli_test.sh $<TARGET_FILE:dilatancy-sim>
+          ${CMAKE_CURRENT_BINARY_DIR}/ramp_cli_work)
+set_tests_properties(cli.ramp_end_to_end PROPERTIES LABELS unit TIMEOUT 300)
+
+# [sweep] refine: two refinement rounds near U_c, their requests, packing reuse, collect over
+# the rounds, SIGKILL during a round and rerun (about 40 s).
+add_test(NAME cli.refine_end_to_end
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/refine_cli_test.sh $<TARGET_FILE:dilatancy-sim>
+          $<TARGET_FILE:dilatancy-fit> ${CMAKE_CURRENT_BINARY_DIR}/refine_cli_work)
+set_tests_properties(cli.refine_end_to_end PROPERTIES LABELS unit TIMEOUT 600)

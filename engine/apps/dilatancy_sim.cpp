@@ -23,6 +23,7 @@
 #include "dilatancy/dynamics/run.hpp"
 #include "dilatancy/dynamics/stability.hpp"
 #include "dilatancy/sweep/sweep_command.hpp"
+#include "sweep_refinement.hpp"
 #include "precision_command.hpp"
 
 namespace {
@@ -143,6 +144,19 @@ int run(const Options& o, const std::string& command_line) {
     j.field("stability_warnings", s.stability_warnings);
     j.field("prepared_file", s.prepared_file.string()).field("prepared_reused", s.prepared_reused);
     j.field("prepare_seconds", s.prepare_seconds).field("resumed", s.resumed);
+    if (!s.ramp.empty()) {
+      j.key("ramp").begin_array();
+      for (const auto& p : s.ramp)
+        j.begin_object().field("U", p.U).field("direction", p.direction).field("t_start", p.t_start)
+            .field("t_end", p.t_end).field("mean_delta", p.mean_delta)
+            .field("mean_delta_error", p.mean_delta_error).field("samples", p.samples).end_object();
+      j.end_array().key("hysteresis").begin_array();
+      for (const auto& h : dynamics::hysteresis_pairs(s.ramp))
+        j.begin_object().field("U", h.U).field("up_plateau", static_cast<std::int64_t>(h.up))
+            .field("down_plateau", static_cast<std::int64_t>(h.down)).field("difference", h.difference)
+            .field("error", h.error).end_object();
+      j.end_array();
+    }
     std::cout << j.end_object().str();
   } else {
     std::printf("%s %s: N = %lld, Ly(0) = %.6g, t = %.6g (%lld steps, %.3g steps/s)\n",
@@ -154,6 +168,18 @@ int run(const Options& o, const std::string& command_line) {
                   s.mean_delta_error, static_cast<long long>(s.averaged_samples));
     else
       std::printf("no piston in this scene: no dilation to report\n");
+    if (!s.ramp.empty()) {
+      std::printf("shear.ramp: <delta> over each plateau's second half (10-block errors)\n");
+      std::printf("  %8s  %5s  %9s  %9s  %12s  %10s  %7s\n", "U", "dir", "t_start", "t_end", "<delta>",
+                  "error", "samples");
+      for (const auto& p : s.ramp)
+        std::printf("  %8.4g  %5s  %9.4g  %9.4g  %12.6g  %10.2g  %7lld\n", p.U,
+                    p.direction > 0 ? "up" : (p.direction < 0 ? "down" : "start"), p.t_start, p.t_end,
+                    p.mean_delta, p.mean_delta_error, static_cast<long long>(p.samples));
+      for (const auto& h : dynamics::hysteresis_pairs(s.ramp))
+        std::printf("  U = %.4g: down - up = %.4g +- %.2g sigma1 (%.1f sigma)\n", h.U, h.difference, h.error,
+                    h.error > 0 ? h.difference / h.error : 0.0);
+    }
     std::printf("energy residual %.3g against %.3g dissipated; prepared state %s%s\n", s.energy_residual,
                 s.dissipated, s.prepared_file.empty() ? "(none)" : s.prepared_file.string().c_str(),
                 s.prepared_reused ? " (reused)" : "");
@@ -253,7 +279,15 @@ int main(int argc, char** argv) {
   return core::run_tool(argc, argv, tool, [&](const std::string& command, core::CommandLine& cl) {
     if (command == "bench") return bench(cl);
     if (command == "damping-study") return damping_study(cl, core::joined_command_line(argc, argv));
-    if (command == "sweep") return sweep::sweep_command(cl, core::joined_command_line(argc, argv));
+    if (command == "sweep") {
+      const std::string command_line = core::joined_command_line(argc, argv);
+      const bool quiet = std::find(argv, argv + argc, std::string_view("--quiet")) != argv + argc;
+      return sweep::sweep_command(cl, command_line, [&](const std::filesystem::path& dir) {
+        return app::refinement_near_uc(dir, command_line, [quiet](const std::string& line) {
+          if (!quiet) std::cerr << "sweep: " << line << std::endl;
+        });
+      });
+    }
     if (command == "precision") return app::precision_command(cl, core::joined_command_line(argc, argv));
     const Options o = parse(command, cl);
     if (command == "check") return check(o);

@@ -283,6 +283,28 @@ void RunFile::write_profile(std::string_view name, std::span<const double> y,
                               {y.begin(), y.end()}, {values.begin(), values.end()}});
 }
 
+void RunFile::write_results(std::string_view name, std::vector<ResultColumn> columns) {
+  require_open("write_results");
+  static constexpr std::string_view kReserved[] = {"h5md", "parameters", "provenance", "observables",
+                                                   "particles"};
+  if (name.empty() || name.find('/') != std::string_view::npos ||
+      std::find(std::begin(kReserved), std::end(kReserved), name) != std::end(kReserved))
+    throw std::invalid_argument("result table '" + std::string(name) +
+                                "': expected a new top-level name without '/'");
+  for (const ResultColumn& c : columns) {
+    if (c.values.size() != columns.front().values.size())
+      throw std::invalid_argument("result table '" + std::string(name) + "': column " + c.name +
+                                  " has another length than " + columns.front().name);
+    for (std::size_t row = 0; row < c.values.size(); ++row)
+      if (!std::isfinite(c.values[row]))
+        throw core::NumericalError("result table '" + std::string(name) + "', column " + c.name +
+                                   ", row " + std::to_string(row) + ": value " +
+                                   core::format_double(c.values[row]) + " is not finite; it was not written");
+  }
+  std::erase_if(results_, [&](const auto& table) { return table.first == name; });
+  results_.emplace_back(std::string(name), std::move(columns));
+}
+
 void RunFile::set_summary(std::string_view key, double value) {
   require_open("set_summary");
   if (!std::isfinite(value))
@@ -383,6 +405,13 @@ void RunFile::flush() {
       }
       profiles_.clear();
     }
+    for (const auto& [name, columns] : results_) {
+      if (root.has(name)) root.remove(name);
+      const H5Group table = root.create_group(name);
+      for (const ResultColumn& c : columns)
+        table.write(c.name, std::span<const double>(c.values), {c.unit, c.description});
+    }
+    results_.clear();
     for (const auto& [key, value] : summaries_) observables.attribute(key, value);
     summaries_.clear();
   }

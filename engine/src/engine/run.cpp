@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <boost/numeric/odeint/stepper/velocity_verlet.hpp>
 #include <chrono>
@@ -10,6 +11,7 @@
 #include <cstdio>
 #include <numbers>
 #include <optional>
+#include <tuple>
 #include <variant>
 
 #include "dilatancy/contact/any_law.hpp"
@@ -115,10 +117,43 @@ std::pair<double, double> block_mean(const std::vector<double>& x, int blocks) {
   return {mean, std::sqrt(var / (blocks * (blocks - 1.0)))};
 }
 
-/// What a sample writes: the series, in a fixed order.
+/// What a sample writes: the series, in a fixed order (shear_U only for a ramp).
 struct Series {
   io::SeriesId delta, piston_y, piston_vy, piston_fx, piston_fy, kinetic, elastic, gravitational,
-      total, power_drive, power_load, diss_gg, diss_gw, work_in, dissipated, residual, contacts;
+      total, power_drive, power_load, diss_gg, diss_gw, work_in, dissipated, residual, contacts, shear_U;
+};
+
+/// shear.ramp over the run's steps: plateau k takes steps [k L, (k + 1) L) with
+/// L = total / plateaus, the last one up to the end. Everything follows from the step count,
+/// so a resumed run changes U at the same steps as an uninterrupted one.
+class RampSchedule {
+ public:
+  RampSchedule(std::vector<double> values, std::int64_t total_steps)
+      : values_(std::move(values)),
+        length_(values_.empty() ? total_steps : total_steps / static_cast<std::int64_t>(values_.size())),
+        total_(total_steps) {}
+  [[nodiscard]] bool active() const noexcept { return !values_.empty(); }
+  [[nodiscard]] std::size_t size() const noexcept { return values_.size(); }
+  [[nodiscard]] double U(std::size_t k) const { return values_[k]; }
+  /// The plateau whose U moves the state from `step` to step + 1.
+  [[nodiscard]] std::size_t plateau_of_step(std::int64_t step) const noexcept {
+    return std::min(static_cast<std::size_t>(step / length_), values_.size() - 1);
+  }
+  [[nodiscard]] std::int64_t first_step(std::size_t k) const noexcept {
+    return static_cast<std::int64_t>(k) * length_;
+  }
+  [[nodiscard]] std::int64_t end_step(std::size_t k) const noexcept {
+    return k + 1 == values_.size() ? total_ : first_step(k + 1);
+  }
+  /// A sample at `step` (the state after it) counts for its plateau's mean when it lies in
+  /// the plateau's second half: the transient after the change of U is left out.
+  [[nodiscard]] bool averaged(std::int64_t sample_step, std::size_t k) const noexcept {
+    return 2 * (sample_step - first_step(k)) > end_step(k) - first_step(k);
+  }
+
+ private:
+  std::vector<double> values_;
+  std::int64_t length_, total_;
 };
 
 template <contact::NormalLaw Law, class Stepper>
@@ -212,6 +247,7 @@ class ShearRun {
     const auto checkpoint_every =
         std::max<long long>(sample_every, std::llround(scene_.run.checkpoint_interval / dt));
     const std::int64_t average_from = total_steps / 2;
+    const RampSchedule ramp(scene_.shear.ramp, total_steps);
     const double profile_start = scene_.run.profile_start.value_or(0.5 * scene_.run.duration);
 
     observe::ProfileAccumulator profiles(
@@ -235,6 +271,8 @@ class ShearRun {
       sim.account() = {acc[0], acc[1], acc[2], acc[3], acc[4]};
       energy0 = c.arrays["energy0"][0];
       window_ = c.arrays["delta_window"];
+      ramp_window_ = c.arrays["ramp_delta"];
+      ramp_window_plateau_ = c.arrays["ramp_plateau"];
       profiles.restore(c.arrays["profiles"]);
       summary.resumed = true;
     } else {
@@ -266,7 +304,7 @@ class ShearRun {
     file->set_grains(geometry.grains.radius, geometry.grains.species);
     file->set_summary("rest_height", rest_height);
     file->set_summary("profile_start", profile_start);
-    const Series series = add_series(*file, geometry.has_piston());
+    const Series series = add_series(*file, geometry.has_piston(), ramp.active());
     if (!checkpoint) {
       sample(*file, series, sim, energy0, rest_height);
       snapshot(*file, sim);
@@ -279,6 +317,16 @@ class ShearRun {
     shear_t0_ = sim.time();
     bool checkpoint_due = false;
     while (sim.step_count() < total_steps) {
+      if (ramp.active()) {
+        // A new plateau: U jumps (the piston's x velocity is prescribed) and the stepper's
+        // stored acceleration, whose contact damping saw the old U, is recomputed.
+        const double U = ramp.U(ramp.plateau_of_step(sim.step_count()));
+        double& piston_vx = sim.velocities()[geometry.piston_x_index()];
+        if (piston_vx != U) {
+          piston_vx = U;
+          sim.forces_changed();
+        }
+      }
       const std::int64_t next = sim.step_count() + 1;
       const bool stop = stop_requested();
       checkpoint_due = next % checkpoint_every == 0 || next == total_steps || stop;
@@ -289,6 +337,13 @@ class ShearRun {
         require_finite(sim.positions(), sim.velocities(), n, step, sim.time());
         const double delta = sample(*file, series, sim, energy0, rest_height);
         if (step > average_from) window_.push_back(delta);
+        if (ramp.active()) {
+          const std::size_t k = ramp.plateau_of_step(step - 1);
+          if (ramp.averaged(step, k)) {
+            ramp_window_.push_back(delta);
+            ramp_window_plateau_.push_back(static_cast<double>(k));
+          }
+        }
         if (sim.time() >= profile_start) profiles.add(sim.positions(), sim.velocities(), geometry);
         if (step % snapshot_every == 0 || step == total_steps) snapshot(*file, sim);
         if (options_.progress) progress_line("shear", sim.time(), delta);
@@ -318,9 +373,11 @@ class ShearRun {
     summary.mean_delta = mean;
     summary.mean_delta_error = error;
     summary.averaged_samples = static_cast<std::int64_t>(window_.size());
+    if (ramp.active()) summary.ramp = ramp_plateaus(ramp, dt);
     if (summary.interrupted) return summary;
 
     profiles.write(*file);
+    if (ramp.active()) write_ramp(*file, summary.ramp);
     file->set_summary("mean_delta_second_half", mean);
     file->set_summary("mean_delta_block_error", error);
     file->set_summary("energy_residual", summary.energy_residual);
@@ -338,8 +395,44 @@ class ShearRun {
     return 1.5 * top;
   }
 
-  static Series add_series(io::RunFile& f, bool piston) {
+  /// ⟨δ⟩ of each plateau's second half with its 10-block error.
+  std::vector<RampPlateau> ramp_plateaus(const RampSchedule& ramp, double dt) const {
+    std::vector<RampPlateau> plateaus(ramp.size());
+    for (std::size_t k = 0; k < ramp.size(); ++k) {
+      RampPlateau& p = plateaus[k];
+      p.U = ramp.U(k);
+      p.direction = k == 0 ? 0 : (ramp.U(k) > ramp.U(k - 1) ? 1 : (ramp.U(k) < ramp.U(k - 1) ? -1 : 0));
+      p.t_start = static_cast<double>(ramp.first_step(k)) * dt;
+      p.t_end = static_cast<double>(ramp.end_step(k)) * dt;
+      std::vector<double> window;
+      for (std::size_t i = 0; i < ramp_window_.size(); ++i)
+        if (ramp_window_plateau_[i] == static_cast<double>(k)) window.push_back(ramp_window_[i]);
+      std::tie(p.mean_delta, p.mean_delta_error) = block_mean(window, 10);
+      p.samples = static_cast<std::int64_t>(window.size());
+    }
+    return plateaus;
+  }
+
+  static void write_ramp(io::RunFile& f, const std::vector<RampPlateau>& plateaus) {
+    std::vector<io::RunFile::ResultColumn> columns = {
+        {"U", {}, "sigma1/time", "the plateau's shear velocity"},
+        {"direction", {}, "1", "+1 U went up into the plateau, -1 down, 0 the first plateau"},
+        {"t_start", {}, "time", "start of the plateau"},
+        {"t_end", {}, "time", "end of the plateau"},
+        {"mean_delta", {}, "sigma1", "<delta> over the plateau's second half"},
+        {"mean_delta_error", {}, "sigma1", "its standard error from 10 blocks"},
+        {"samples", {}, "1", "samples averaged"}};
+    for (const RampPlateau& p : plateaus) {
+      const double row[] = {p.U, static_cast<double>(p.direction), p.t_start, p.t_end, p.mean_delta,
+                            p.mean_delta_error, static_cast<double>(p.samples)};
+      for (std::size_t c = 0; c < columns.size(); ++c) columns[c].values.push_back(row[c]);
+    }
+    f.write_results("ramp", std::move(columns));
+  }
+
+  static Series add_series(io::RunFile& f, bool piston, bool ramp) {
     Series s{};
+    if (ramp) s.shear_U = f.add_series("shear_U", "sigma1/time", "the piston's x velocity U (shear.ramp)");
     if (piston) {
       s.delta = f.add_series("delta", "sigma1", "dilation delta = Y - Ly(0)");
       s.piston_y = f.add_series("piston_y", "sigma1", "piston height Y (centre line of its disks)");
@@ -380,6 +473,7 @@ class ShearRun {
       f.append(s.piston_vy, step, t, sim.velocities()[g.piston_y_index()]);
       f.append(s.piston_fx, step, t, ft.piston_force_x);
       f.append(s.piston_fy, step, t, ft.piston_force_y);
+      if (!scene_.shear.ramp.empty()) f.append(s.shear_U, step, t, sim.velocities()[g.piston_x_index()]);
     }
     f.append(s.kinetic, step, t, e.kinetic);
     f.append(s.elastic, step, t, e.elastic);
@@ -435,6 +529,10 @@ class ShearRun {
                            a.dissipated_drag};
     c.arrays["energy0"] = {energy0};
     c.arrays["delta_window"] = window_;
+    if (!ramp_window_.empty()) {
+      c.arrays["ramp_delta"] = ramp_window_;
+      c.arrays["ramp_plateau"] = ramp_window_plateau_;
+    }
     c.arrays["profiles"] = profiles.state();
     c.texts["scene"] = scene_text;
     io::write_checkpoint(checkpoint_path(options_.out), c);
@@ -466,6 +564,7 @@ class ShearRun {
   StabilityReport report_;
   double dt_ = 0.0;             // the step taken: integrator.dt / sub-steps
   std::vector<double> window_;  // δ samples of the second half
+  std::vector<double> ramp_window_, ramp_window_plateau_;  // shear.ramp: δ samples, their plateau
   double last_residual_ = 0.0;
   std::chrono::steady_clock::time_point last_progress_{};
   std::chrono::steady_clock::time_point shear_started_{};
@@ -473,6 +572,21 @@ class ShearRun {
 };
 
 }  // namespace
+
+std::vector<HysteresisPair> hysteresis_pairs(const std::vector<RampPlateau>& plateaus) {
+  std::vector<HysteresisPair> pairs;
+  for (std::size_t down = 0; down < plateaus.size(); ++down) {
+    if (plateaus[down].direction >= 0) continue;
+    for (std::size_t up = down; up-- > 0;) {
+      if (plateaus[up].direction < 0 || plateaus[up].U != plateaus[down].U) continue;
+      const RampPlateau &a = plateaus[up], &b = plateaus[down];
+      pairs.push_back({b.U, up, down, b.mean_delta - a.mean_delta,
+                       std::hypot(a.mean_delta_error, b.mean_delta_error)});
+      break;
+    }
+  }
+  return pairs;
+}
 
 bool stop_requested() noexcept { return g_stop_signal.load() != 0; }
 

@@ -117,7 +117,28 @@ void validate(SceneConfig& s) {
                                             ": expected >= run.sample_dt = " + format_double(r.sample_dt));
   require(r.duration >= r.sample_dt, "run.duration = " + format_double(r.duration) +
                                          ": expected >= run.sample_dt = " + format_double(r.sample_dt));
+  const auto& ramp = s.shear.ramp;
+  if (!ramp.empty()) {
+    require(w.top, "shear.ramp is set and walls.top = false: the ramp drives the piston; set walls.top = true");
+    require(ramp.front() == s.shear.U,
+            "shear.ramp starts at " + format_double(ramp.front()) + " but shear.U = " +
+                format_double(s.shear.U) + ": expected shear.U = " + format_double(ramp.front()) +
+                " (the first plateau's U, at which the run starts)");
+    const auto plateau_samples = static_cast<std::int64_t>(
+        std::floor(r.duration / static_cast<double>(ramp.size()) / r.sample_dt));
+    require(plateau_samples >= 4,
+            "shear.ramp has " + std::to_string(ramp.size()) + " plateaus: with run.duration = " +
+                format_double(r.duration) + " and run.sample_dt = " + format_double(r.sample_dt) +
+                " each holds " + std::to_string(plateau_samples) +
+                " samples; expected at least 4 (lengthen run.duration)");
+  }
   (void)resolved_gamma(s);  // range errors of restitution / damping_ratio surface here
+}
+
+double max_shear_velocity(const ShearConfig& c) {
+  double U = c.U;
+  for (const double u : c.ramp) U = std::max(U, u);
+  return U;
 }
 
 void apply_override(SceneConfig& s, std::string_view assignment) {

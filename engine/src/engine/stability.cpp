@@ -85,7 +85,8 @@ int kissing_number(double d_small, double d_large) noexcept {
 StabilityReport check_stability(const scene::SceneConfig& s, std::optional<double> measured_coordination) {
   StabilityReport r;
   const double gamma = scene::resolved_gamma(s);
-  const double m = s.grains.mass, dt = s.integrator.dt, U = s.shear.U;
+  const double m = s.grains.mass, dt = s.integrator.dt,
+               U = scene::max_shear_velocity(s.shear);
   const auto n = static_cast<double>(scene::grain_count(s));
   const double d1 = s.grains.sigma1, d2 = s.grains.sigma2;
   const bool mixed = s.grains.fraction_large > 0.0 && s.grains.fraction_large < 1.0;

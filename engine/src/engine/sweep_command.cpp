@@ -1,7 +1,10 @@
 #include "dilatancy/sweep/sweep_command.hpp"
 
 #include <cstdlib>
+#include <fstream>
 #include <iostream>
+#include <optional>
+#include <sstream>
 
 #include "dilatancy/core/error.hpp"
 #include "dilatancy/core/json_writer.hpp"
@@ -10,6 +13,8 @@
 namespace dilatancy::sweep {
 
 namespace {
+
+using core::format_double;
 
 std::size_t parse_row(const std::string& text, const std::string& where, std::size_t points) {
   std::size_t used = 0;
@@ -38,9 +43,90 @@ int parse_jobs(const std::string& text) {
   return jobs;
 }
 
+/// DIR/refine-r/request.tsv: "law<TAB>gamma<TAB>U,U,..." per group, in shortest exact numbers.
+std::string request_text(const std::vector<RefinementRequest>& requests) {
+  std::string out = "# law\tgamma\tU (new values near U_c)\n";
+  for (const auto& r : requests) {
+    out += r.law + "\t" + format_double(r.gamma) + "\t";
+    for (std::size_t i = 0; i < r.U.size(); ++i) {
+      if (i > 0) out += ",";
+      out += format_double(r.U[i]);
+    }
+    out += "\n";
+  }
+  return out;
+}
+
+std::vector<RefinementRequest> read_request(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  std::vector<RefinementRequest> requests;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream fields(line);
+    RefinementRequest r;
+    std::string gamma, values;
+    if (!std::getline(fields, r.law, '\t') || !std::getline(fields, gamma, '\t') || !std::getline(fields, values))
+      throw core::ConfigError(file.string() + ": line '" + line + "': expected law<TAB>gamma<TAB>U,U,...");
+    try {
+      r.gamma = std::stod(gamma);
+      std::istringstream list(values);
+      for (std::string u; std::getline(list, u, ',');) r.U.push_back(std::stod(u));
+    } catch (const std::exception&) {
+      throw core::ConfigError(file.string() + ": line '" + line + "': expected numbers for gamma and U");
+    }
+    requests.push_back(std::move(r));
+  }
+  return requests;
+}
+
+/// The refinement rounds after a finished local sweep (sweep_command.hpp). Returns the last
+/// round's report, or nullopt when no round ran.
+std::optional<SweepReport> refine_sweep(const SweepPlan& plan, const SweepStore& store, const RunnerOptions& options,
+                                        const RefinementHook& refine,
+                                        const std::function<void(const SweepReport&, const SweepStore&)>& print) {
+  std::optional<SweepReport> last;
+  for (std::int64_t round = 1; round <= plan.refine_rounds; ++round) {
+    const SweepStore sub_store(store.dir() / ("refine-" + std::to_string(round)));
+    const std::filesystem::path request_file = sub_store.dir() / "request.tsv";
+    std::vector<RefinementRequest> requests;
+    std::error_code ec;
+    if (std::filesystem::exists(request_file, ec)) {
+      requests = read_request(request_file);  // fixed when the round first started
+    } else {
+      requests = refine(store.dir());
+      std::erase_if(requests, [](const RefinementRequest& r) { return r.U.empty(); });
+      if (requests.empty()) {
+        if (options.log) options.log("refinement round " + std::to_string(round) + ": no new U near U_c; done");
+        break;
+      }
+      std::filesystem::create_directories(sub_store.dir());
+      write_file_atomically(request_file, request_text(requests));
+    }
+    const SweepPlan sub = refinement_plan(plan, requests, [&](const SweepPoint& p) {
+      return std::filesystem::absolute(store.prepared_file(p)).parent_path();
+    });
+    if (options.log) {
+      std::string text = "refinement round " + std::to_string(round) + ":";
+      for (const auto& r : requests) {
+        text.append(" ").append(r.law).append(" gamma' = ").append(format_double(r.gamma)).append(": U =");
+        for (const double u : r.U) text.append(" ").append(format_double(u));
+        text += ";";
+      }
+      options.log(text + " " + std::to_string(sub.points.size()) + " points in " + sub_store.dir().string());
+    }
+    sub_store.initialize(sub);
+    sub_store.write_manifest(sub);
+    last = run_sweep(sub, sub_store, options);
+    print(*last, sub_store);
+    if (last->interrupted || !last->mine_done()) break;
+  }
+  return last;
+}
+
 }  // namespace
 
-int sweep_command(core::CommandLine& cl, const std::string& command_line) {
+int sweep_command(core::CommandLine& cl, const std::string& command_line, const RefinementHook& refine) {
   const bool json = cl.take_switch("--json");
   const bool dry_run = cl.take_switch("--dry-run");
   const bool retry_failed = cl.take_switch("--retry-failed");
@@ -124,7 +210,24 @@ int sweep_command(core::CommandLine& cl, const std::string& command_line) {
   const SweepReport report = run_sweep(plan, store, options);
   std::cout << (json ? report_json(report, store) : report_text(report, store)) << std::flush;
   if (report.interrupted) return core::kInterrupted;
-  return report.mine_done() ? core::kOk : core::kFailure;
+  if (!report.mine_done()) return core::kFailure;
+  if (plan.refine_rounds == 0) return core::kOk;
+  // Refinement needs every point's result, so it runs where the whole sweep did: locally.
+  if (!refine || options.only_row || options.ranks.size > 1) {
+    if (options.log)
+      options.log("[sweep] refine = " + std::to_string(plan.refine_rounds) +
+                  ": refinement runs in a local sweep only (not per --point, array task or MPI rank); "
+                  "rerun the sweep locally to refine");
+    return core::kOk;
+  }
+  // --json keeps one JSON document on stdout, the base sweep's; the rounds go to the log.
+  const std::optional<SweepReport> refined =
+      refine_sweep(plan, store, options, refine, [json](const SweepReport& r, const SweepStore& s) {
+        if (!json) std::cout << report_text(r, s) << std::flush;
+      });
+  if (!refined) return core::kOk;
+  if (refined->interrupted) return core::kInterrupted;
+  return refined->mine_done() ? core::kOk : core::kFailure;
 }
 
 }  // namespace dilatancy::sweep

@@ -107,6 +107,7 @@ SweepPlan load_sweep_plan(const std::filesystem::path& file) {
 
   plan.scene = shared;
   plan.scene_toml = scene::to_toml(plan.scene);
+  plan.refine_rounds = axes.refine;
   for (const auto& law : laws)
     for (const std::int64_t seed : seeds)
       for (const double gamma : gammas)
@@ -138,6 +139,40 @@ SweepPlan load_sweep_plan(const std::filesystem::path& file) {
           }
           plan.points.push_back(std::move(p));
         }
+  return plan;
+}
+
+SweepPlan refinement_plan(const SweepPlan& base, const std::vector<RefinementRequest>& requests,
+                          const std::function<std::filesystem::path(const SweepPoint&)>& packing_folder) {
+  SweepPlan plan;
+  plan.file = base.file;
+  plan.scene = base.scene;
+  plan.scene_toml = base.scene_toml;
+  for (const RefinementRequest& r : requests) {
+    // One template per seed: the group's base point at the lowest row.
+    std::vector<const SweepPoint*> templates;
+    for (const SweepPoint& p : base.points) {
+      if (p.law != r.law || p.gamma != r.gamma) continue;
+      if (std::none_of(templates.begin(), templates.end(), [&](const SweepPoint* t) { return t->seed == p.seed; }))
+        templates.push_back(&p);
+    }
+    for (const SweepPoint* t : templates)
+      for (const double U : r.U) {
+        SweepPoint p = *t;
+        p.row = plan.points.size();
+        p.U = U;
+        std::erase_if(p.overrides, [](const std::string& o) {
+          return o.starts_with("shear.U=") || o.starts_with("prepare.cache_dir=");
+        });
+        p.overrides.push_back("shear.U=" + format_double(U));
+        if (!p.prepared_name.empty()) {
+          p.prepared_folder = packing_folder(*t);
+          p.overrides.push_back("prepare.cache_dir=" + p.prepared_folder.string());
+        }
+        p.name = point_name(p.U, p.gamma, p.law, p.seed);
+        plan.points.push_back(std::move(p));
+      }
+  }
   return plan;
 }
 

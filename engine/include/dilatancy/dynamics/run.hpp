@@ -23,6 +23,28 @@ struct RunOptions {
   std::function<void(const std::string&)> report;
 };
 
+/// One plateau of the hysteresis protocol (shear.ramp): ⟨δ⟩ over the plateau's second half, so
+/// that the transient after the change of U is left out.
+struct RampPlateau {
+  double U = 0.0;
+  int direction = 0;          // +1 U went up into this plateau, −1 down, 0 the first one
+  double t_start = 0.0, t_end = 0.0;
+  double mean_delta = 0.0;        // [σ1]
+  double mean_delta_error = 0.0;  // standard error from 10 blocks, as the run's
+  std::int64_t samples = 0;       // samples averaged
+};
+
+/// A U visited on the way up and again on the way down: the two branches' ⟨δ⟩ compared.
+struct HysteresisPair {
+  double U = 0.0;
+  std::size_t up = 0, down = 0;  // plateau indices
+  double difference = 0.0;       // ⟨δ⟩_down − ⟨δ⟩_up [σ1]
+  double error = 0.0;            // sqrt(e_up² + e_down²), the plateaus taken as independent
+};
+/// For every plateau reached going down (direction −1), the latest earlier plateau at the same
+/// U reached going up or the first one (direction ≥ 0), if any.
+std::vector<HysteresisPair> hysteresis_pairs(const std::vector<RampPlateau>& plateaus);
+
 struct RunSummary {
   std::filesystem::path file;
   std::int64_t grains = 0;
@@ -46,6 +68,7 @@ struct RunSummary {
   std::int64_t substeps = 1;       // grain sub-steps per integrator.dt (stability check)
   std::string piston_integrator;   // "explicit", "sundials" or "none", as resolved
   std::int64_t stability_warnings = 0;
+  std::vector<RampPlateau> ramp;   // empty unless shear.ramp is set
 };
 
 /// Runs the scene (already validated by scene::load_scene). Throws core::ConfigError,

@@ -9,6 +9,7 @@
 ///   /particles/grains/{position,velocity}/{step,time,value}  snapshots, value [frames][N][2]
 ///   /particles/grains/box      dimension = 2, boundary = [periodic, none], edges/{step,time,value}
 ///   /particles/grains/{species,radius}        per-grain constants, written once
+///   /ramp/{U,direction,t_start,t_end,mean_delta,mean_delta_error,samples}  shear.ramp runs only
 ///
 /// Lifecycle. The file lives as NAME.partial while the run is in progress, and finish() writes
 /// `complete = 1` at the root and renames it to NAME, so a reader can never mistake a killed
@@ -121,6 +122,17 @@ class RunFile {
                      std::span<const double> values, std::string_view unit,
                      std::string_view description);
 
+  /// One column of a result table (write_results).
+  struct ResultColumn {
+    std::string name;
+    std::vector<double> values;
+    std::string unit, description;
+  };
+  /// A table of results (e.g. the plateaus of shear.ramp) as /NAME/COLUMN datasets of equal
+  /// length, at the next flush(), replacing an earlier table of the same name. Throws
+  /// NumericalError for a non-finite value, naming the table, column and row.
+  void write_results(std::string_view name, std::vector<ResultColumn> columns);
+
   /// A scalar result (e.g. mean_delta) as an attribute of /observables, at the next flush().
   void set_summary(std::string_view key, double value);
 
@@ -167,6 +179,7 @@ class RunFile {
   std::vector<std::int64_t> frame_step_;
   std::vector<double> frame_time_, frame_position_, frame_velocity_, frame_edges_;
   std::vector<Profile> profiles_;
+  std::vector<std::pair<std::string, std::vector<ResultColumn>>> results_;
   std::map<std::string, double> summaries_;
   Lengths flushed_;
 };

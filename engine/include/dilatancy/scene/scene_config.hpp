@@ -102,11 +102,20 @@ void describe(GravityConfig& c, F&& field) {
 /// [shear]
 struct ShearConfig {
   double U = 14.0;  // piston x velocity [σ1/time]
+  /// The hysteresis protocol (SPEC §4 predicts bistability): U takes these values in order,
+  /// each for an equal share of run.duration; empty, U stays at shear.U. shear.U must be the
+  /// first plateau's value, so that the scene says what it starts at.
+  std::vector<double> ramp;
 };
 template <class F>
 void describe(ShearConfig& c, F&& field) {
   field("U", c.U, "piston x velocity U", bounds::non_negative);
+  field("ramp", c.ramp, "U plateaus in order, each run.duration / their number long (optional)",
+        bounds::non_negative);
 }
+
+/// The largest U a scene shears at: shear.U, or the top of its ramp.
+[[nodiscard]] double max_shear_velocity(const ShearConfig& c);
 
 /// [contact] — normal force only (SPEC §1). Damping as γ' (default 10), or for Hookean as a
 /// restitution e or a damping ratio ζ of the grain–grain class; give at most one of the three.

@@ -16,6 +16,7 @@
 /// share a prepared packing (same γ', law, seed and preparation) are one contiguous block.
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -31,6 +32,7 @@ struct SweepAxes {
   std::vector<double> gamma;   // contact.gamma values (γ')
   std::string law;             // "hooke", "hertz" or a comma-separated list of both
   std::vector<double> seed;    // run.seed values (integers >= 0)
+  std::int64_t refine = 0;     // rounds of automatic U refinement near U_c (docs/sweeps.md)
 };
 template <class F>
 void describe(SweepAxes& a, F&& field) {
@@ -40,6 +42,8 @@ void describe(SweepAxes& a, F&& field) {
   field("law", a.law, "contact law(s): \"hooke\", \"hertz\" or \"hooke, hertz\"");
   field("seed", a.seed, "random seeds (run.seed), a list of integers",
         core::Bound{0.0, 9007199254740992.0, false, false, "an integer in [0, 2^53]"});
+  field("refine", a.refine, "rounds of automatic refinement of the U grid near U_c (0: none)",
+        core::Bound{0.0, 10.0, false, false, "an integer in [0, 10]"});
 }
 
 struct SweepPoint {
@@ -62,7 +66,22 @@ struct SweepPlan {
   scene::SceneConfig scene;          // the shared scene: base file, then the sweep file's tables
   std::string scene_toml;            // its resolved text: the children's scene file
   std::vector<SweepPoint> points;    // in row order
+  std::int64_t refine_rounds = 0;    // [sweep] refine
 };
+
+/// New U values for one (law, γ') group of a sweep, chosen near its U_c.
+struct RefinementRequest {
+  std::string law;
+  double gamma = 0.0;
+  std::vector<double> U;  // not yet run in that group, ascending
+};
+
+/// The sub-sweep of one refinement round: for each request and each seed of the base plan's
+/// points of that (law, γ'), a point at each new U, with the overrides of the base points and
+/// their prepared packing (`packing_folder(p)`, the base sweep's folder, so no packing is made
+/// twice). Rows are numbered from 0 in request order.
+[[nodiscard]] SweepPlan refinement_plan(const SweepPlan& base, const std::vector<RefinementRequest>& requests,
+                                        const std::function<std::filesystem::path(const SweepPoint&)>& packing_folder);
 
 /// Reads and validates a sweep file like the scene loader does: unknown tables and keys are
 /// refused with a suggestion, values outside their bounds name key, value and what is allowed,
