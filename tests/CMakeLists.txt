@@ -121,7 +121,7 @@ set_tests_properties(cli.fitcmd_end_to_end PROPERTIES LABELS unit TIMEOUT 120)
 # the series, SIGKILL + resume bitwise (about 15 s).
 add_test(NAME cli.ramp_end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/ramp_cli_test.sh $<TARGET_FILE:dilatancy-sim>
-          ${CMAKE_CURRENT_BINARY_DIR}/ramp_cli_work)
+          ${CMAKE_CURRENT_BINARY_DIR}/ramp_cli_work $<TARGET_FILE:dilatancy-fit>)
 set_tests_properties(cli.ramp_end_to_end PROPERTIES LABELS unit TIMEOUT 300)
 
 # [sweep] refine: two refinement rounds near U_c, their requests, packing reuse, collect over

@@ -214,6 +214,11 @@ CollectResult collect(const fs::path& dir, const UcOptions& uc, std::string_view
     RunData run;
     try {
       const io::H5File file = io::open_run_for_reading(path);
+      if (file.root().has("ramp")) {
+        result.skipped.push_back({relative, "a shear.ramp run: U changes during it, so it is not one point "
+                                            "of a U grid (its plateaus are in /ramp, docs/hysteresis.md)"});
+        continue;
+      }
       read_scene(file, point);
       summary = read_summary(file);
       if (!summary) run = read_run(file);

@@ -151,6 +151,7 @@ RunData read_run(const io::H5File& file) {
   r.sigma = section_attribute(parameters, "grains", "sigma1", 1.0);
   r.g = section_attribute(parameters, "gravity", "g", 1.0);
   r.U = section_attribute(parameters, "shear", "U", 0.0);
+  r.ramp = root.has("ramp");
   r.wall_band = 0.5 * section_attribute(parameters, "walls", "d_max", 2.0);
   // The engine records the effective start (run.profile_start may be left to its default,
   // half the duration); older files only have the scene key.
@@ -164,6 +165,9 @@ Reduction reduce(const RunData& run, const ReductionOptions& o) {
   const std::vector<double>& t = run.time;
   const std::vector<double>& delta = run.delta;
   auto warn = [&r](std::string text) { r.warnings.push_back(std::move(text)); };
+  if (run.ramp)
+    warn("a shear.ramp run: U changes during it, so the steady state, spectrum and profiles below mix "
+         "its plateaus; each plateau's <delta> is in /ramp (docs/hysteresis.md)");
 
   // --- steady state -----------------------------------------------------------------------
   r.mser = mser(delta, 5);

@@ -9,10 +9,13 @@
 # - a run SIGKILLed at several moments (checkpoints fall on the plateau boundaries too) and
 #   resumed ends bitwise identical to the uninterrupted one;
 # - a scene without ramp writes neither /ramp nor shear_U (so earlier files are unchanged).
-# usage: ramp_cli_test.sh PATH/TO/dilatancy-sim WORKDIR
+# - dilatancy-fit reduce warns that a ramp run mixes its plateaus; collect skips it with the
+#   reason (it is not one point of a U grid).
+# usage: ramp_cli_test.sh PATH/TO/dilatancy-sim WORKDIR PATH/TO/dilatancy-fit
 set -u
 tool=$1
 work=$2
+fit_tool=$3
 source "$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/lib.sh"
 rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
 
@@ -111,4 +114,12 @@ import h5py, json
 f = h5py.File('flat.h5'); j = json.load(open('out.txt'))
 assert 'ramp' not in f and 'shear_U' not in f['observables'] and 'ramp' not in j
 "
+# --- the fitting side ----------------------------------------------------------------------
+check "reduce warns that the plateaus mix" bash -c "'$fit_tool' reduce ref.h5 2>&1 | grep -q 'a shear.ramp run: U changes during it'"
+mkdir -p sweep_like && cp ref.h5 flat.h5 sweep_like/
+check "collect skips the ramp run, keeps the other" bash -c "'$fit_tool' collect sweep_like --json 2>/dev/null | $py -c \"
+import json, sys
+j = json.load(sys.stdin)
+assert j['rows'] == 1 and j['skipped'][0]['file'] == 'ref.h5' and 'shear.ramp run' in j['skipped'][0]['reason'], j['skipped']
+\""
 finish ramp_cli_test

@@ -67,6 +67,7 @@ struct RunData {
   double sigma = 1.0;          // grains.sigma1 [σ1]
   double g = 1.0;              // gravity.g
   double U = 0.0;              // shear.U [σ1/time]
+  bool ramp = false;           // a shear.ramp run: U changes during it (/ramp has the plateaus)
   double wall_band = 1.0;      // walls.d_max / 2 [σ1]
   double profile_start = 0.0;  // run.profile_start [time]
   double rest_height = 0.0;    // L_y(0) [σ1]
