@@ -50,6 +50,7 @@ commands:
                                   point, resumable; states in DIR/manifest.tsv (docs/sweeps.md)
         --jobs J                  children at once (default: the cores; 1 per MPI rank)
         --retry-failed            run failed points again (otherwise pending/interrupted only)
+        --force                   pass --force to every point's run (scenes the stability check refuses)
         --point K | --point slurm run manifest row K only (slurm: $SLURM_ARRAY_TASK_ID)
         --slurm                   write DIR/sweep.slurm, a job array of one task per row
         --dry-run                 list the points, their states and commands; write nothing

@@ -8,7 +8,8 @@
 # - `dilatancy-fit collect DIR` takes every round's runs into one table;
 # - a sweep SIGKILLed during round 1 and rerun ends with the same request files and the same
 #   collected table as the uninterrupted one, and no point done twice;
-# - --point K with refine says that refinement runs in a local sweep only.
+# - --point K with refine says that refinement runs in a local sweep only;
+# - sweep --force passes --force to every point's run and into the Slurm script.
 # usage: refine_cli_test.sh PATH/TO/dilatancy-sim PATH/TO/dilatancy-fit WORKDIR
 set -u
 tool=$1
@@ -94,4 +95,11 @@ check "no point done twice" bash -c 'for log in cut/logs/*.log cut/refine-*/logs
 
 expect_ok "--point with refine" sweep sweep.toml --dir ref --point 0
 check "--point says refinement is local only" grep -q "refinement runs in a local sweep only" err.txt
+# --force reaches every point's run (and the Slurm script), and only with the flag.
+expect_ok "dry run with --force" sweep sweep.toml --dir forced --dry-run --force
+check "--force in every child command" bash -c "[ \$(grep -c 'dilatancy-sim run .* --force' out.txt) -eq 2 ]"
+expect_ok "dry run without" sweep sweep.toml --dir forced --dry-run
+check "no --force without the flag" bash -c "! grep -q -- '--force' out.txt"
+expect_ok "slurm script with --force" sweep sweep.toml --dir forced --slurm --force
+check "the Slurm script passes --force" grep -q -- "--point \"\${SLURM_ARRAY_TASK_ID}\" --force" forced/sweep.slurm
 finish refine_cli_test

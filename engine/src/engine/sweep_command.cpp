@@ -130,14 +130,15 @@ int sweep_command(core::CommandLine& cl, const std::string& command_line, const 
   const bool json = cl.take_switch("--json");
   const bool dry_run = cl.take_switch("--dry-run");
   const bool retry_failed = cl.take_switch("--retry-failed");
+  const bool force = cl.take_switch("--force");
   const bool slurm = cl.take_switch("--slurm");
   const bool quiet = cl.take_switch("--quiet");
   const auto dir = cl.take_option("--dir");
   const auto jobs_text = cl.take_option("--jobs");
   const auto point_text = cl.take_option("--point");
   const auto positionals = cl.take_positionals();
-  cl.require_all_consumed({"--json", "--dry-run", "--retry-failed", "--slurm", "--quiet", "--dir", "--jobs",
-                           "--point", "--help"});
+  cl.require_all_consumed({"--json", "--dry-run", "--retry-failed", "--force", "--slurm", "--quiet", "--dir",
+                           "--jobs", "--point", "--help"});
   if (positionals.size() != 1)
     throw core::ConfigError("sweep: expected one sweep file (sweep SWEEP.toml --dir DIR), got " +
                             std::to_string(positionals.size()));
@@ -151,6 +152,7 @@ int sweep_command(core::CommandLine& cl, const std::string& command_line, const 
 
   RunnerOptions options;
   options.retry_failed = retry_failed;
+  options.force = force;
   options.ranks = ranks_from_environment();
   if (point_text) {
     if (*point_text == "slurm") {
@@ -183,7 +185,7 @@ int sweep_command(core::CommandLine& cl, const std::string& command_line, const 
       for (const auto& o : report.points) {
         if (!o.mine) continue;
         std::cout << "  " << o.point->row << ": dilatancy-sim";
-        for (const auto& a : child_arguments(store, *o.point)) std::cout << " " << a;
+        for (const auto& a : child_arguments(store, *o.point, force)) std::cout << " " << a;
         std::cout << "\n";
       }
     }
@@ -194,7 +196,7 @@ int sweep_command(core::CommandLine& cl, const std::string& command_line, const 
   store.write_manifest(plan);
   if (slurm) {
     const std::filesystem::path script = write_slurm_script(
-        plan, store, std::filesystem::read_symlink("/proc/self/exe"), std::filesystem::absolute(plan.file), retry_failed, command_line);
+        plan, store, std::filesystem::read_symlink("/proc/self/exe"), std::filesystem::absolute(plan.file), retry_failed, force, command_line);
     if (json) {
       core::JsonWriter j;
       j.begin_object().field("slurm_script", script.string());

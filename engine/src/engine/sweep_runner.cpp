@@ -268,7 +268,7 @@ class Pool {
     record.finished.clear();
     store_.write(p, record);
 
-    const std::vector<std::string> args = child_arguments(store_, p);
+    const std::vector<std::string> args = child_arguments(store_, p, options_.force);
     std::string command = "/proc/self/exe";
     for (const auto& a : args) command += " " + quoted_for_shell(a);
     const int err_fd = open_or_throw(store_.log_file(p), O_WRONLY | O_CREAT | O_APPEND);
@@ -426,7 +426,7 @@ SweepReport inspect_sweep(const SweepPlan& plan, const SweepStore& store, const 
   return report;
 }
 
-std::vector<std::string> child_arguments(const SweepStore& store, const SweepPoint& point) {
+std::vector<std::string> child_arguments(const SweepStore& store, const SweepPoint& point, bool force) {
   std::vector<std::string> args{"run", store.scene_file().string(), "--out", store.run_file(point).string()};
   for (const auto& o : point.overrides) {
     args.emplace_back("--set");
@@ -434,13 +434,14 @@ std::vector<std::string> child_arguments(const SweepStore& store, const SweepPoi
   }
   // --resume is harmless on a fresh point (no checkpoint: it starts from the beginning).
   for (const char* flag : {"--resume", "--json", "--quiet"}) args.emplace_back(flag);
+  if (force) args.emplace_back("--force");
   return args;
 }
 
 std::filesystem::path write_slurm_script(const SweepPlan& plan, const SweepStore& store,
                                          const std::filesystem::path& executable,
                                          const std::filesystem::path& sweep_file, bool retry_failed,
-                                         const std::string& command_line) {
+                                         bool force, const std::string& command_line) {
   const std::filesystem::path script = store.dir() / "sweep.slurm";
   const std::string n = std::to_string(plan.points.size());
   std::string text =
@@ -459,7 +460,7 @@ std::filesystem::path write_slurm_script(const SweepPlan& plan, const SweepStore
       "exec " + quoted_for_shell(executable.string()) + " sweep " + quoted_for_shell(sweep_file.string()) +
       " --dir " + quoted_for_shell(store.dir().string()) + " --point \"${SLURM_ARRAY_TASK_ID}\"" +
       // Arguments after the script name (`sbatch sweep.slurm --retry-failed`) are passed on.
-      (retry_failed ? " --retry-failed" : "") + " \"$@\"\n";
+      (retry_failed ? " --retry-failed" : "") + (force ? " --force" : "") + " \"$@\"\n";
   write_file_atomically(script, text);
   ::chmod(script.c_str(), 0755);
   return script;

@@ -42,6 +42,7 @@ struct Ranks {
 struct RunnerOptions {
   int jobs = 1;                         // children at once
   bool retry_failed = false;
+  bool force = false;  // pass --force to every child: run points the stability check refuses
   std::optional<std::size_t> only_row;  // --point K: exactly this row
   Ranks ranks;
   std::function<void(const std::string&)> log;  // one line per event (start, end); may be empty
@@ -72,15 +73,16 @@ struct SweepReport {
 /// The report of a sweep without running anything (--dry-run, or after --slurm).
 [[nodiscard]] SweepReport inspect_sweep(const SweepPlan& plan, const SweepStore& store, const RunnerOptions& options);
 
-/// The child's command line for a point, after the executable.
-[[nodiscard]] std::vector<std::string> child_arguments(const SweepStore& store, const SweepPoint& point);
+/// The child's command line for a point, after the executable (`force`: with --force).
+[[nodiscard]] std::vector<std::string> child_arguments(const SweepStore& store, const SweepPoint& point,
+                                                       bool force = false);
 
 /// DIR/sweep.slurm: a job array, one task per row, each `sweep FILE --dir DIR --point K`.
 /// Returns its path. `executable` and `sweep_file` should be absolute.
 std::filesystem::path write_slurm_script(const SweepPlan& plan, const SweepStore& store,
                                          const std::filesystem::path& executable,
                                          const std::filesystem::path& sweep_file, bool retry_failed,
-                                         const std::string& command_line);
+                                         bool force, const std::string& command_line);
 
 /// The summary as text (a table of points) and as one JSON object.
 [[nodiscard]] std::string report_text(const SweepReport& report, const SweepStore& store);
