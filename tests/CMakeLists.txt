@@ -116,3 +116,15 @@ add_test(NAME cli.fitcmd_end_to_end
           $<TARGET_FILE:dilatancy-model> $<TARGET_FILE:make_synthetic_table>
           ${CMAKE_CURRENT_BINARY_DIR}/fitcmd_cli_work)
 set_tests_properties(cli.fitcmd_end_to_end PROPERTIES LABELS unit TIMEOUT 120)
+
+# The malformed-input corpus (issue 8, tests/corpus): every case of cases.tsv must be refused
+# with exit 2 and one line naming the file/key, the value and what is allowed; no crash, no hang,
+# no output claiming completion. h5_edit damages copies of a small real run (about 30 s).
+add_executable(h5_edit corpus/h5_edit.cpp)
+target_include_directories(h5_edit SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
+target_link_libraries(h5_edit PRIVATE ${HDF5_C_LIBRARIES})
+add_test(NAME cli.corpus
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/corpus/run_corpus.sh $<TARGET_FILE:dilatancy-sim>
+          $<TARGET_FILE:dilatancy-fit> $<TARGET_FILE:dilatancy-model> $<TARGET_FILE:h5_edit>
+          $<TARGET_FILE:make_synthetic_table> ${CMAKE_CURRENT_BINARY_DIR}/corpus_work)
+set_tests_properties(cli.corpus PROPERTIES LABELS unit TIMEOUT 300)

@@ -98,7 +98,16 @@ Checkpoint read_checkpoint(const std::filesystem::path& path) {
                             std::string(kCheckpointKind) + ")");
   Checkpoint c;
   const H5Group arrays = root.open_group("arrays");
-  for (const auto& key : arrays.member_names()) c.arrays[key] = arrays.read_doubles(key);
+  for (const auto& key : arrays.member_names()) {
+    c.arrays[key] = arrays.read_doubles(key);
+    // The writer refuses non-finite states; one here was damaged afterwards.
+    const auto& values = c.arrays[key];
+    for (std::size_t i = 0; i < values.size(); ++i)
+      if (!std::isfinite(values[i]))
+        throw core::ConfigError(path.string() + ": array '" + key + "' holds " +
+                                core::format_double(values[i]) + " at index " + std::to_string(i) +
+                                ": a checkpoint holds finite numbers only (damaged file?)");
+  }
   const H5Group integers = root.open_group("integers");
   for (const auto& key : integers.attribute_names())
     c.integers[key] = integers.read_int64_attribute(key);

@@ -62,6 +62,12 @@ void check_bound(const FieldRef& field, double value, std::string_view where) {
   if (!field.bound.admits(value)) reject(field, format_double(value), where, field.bound.allowed);
 }
 
+void check_integer_bound(const FieldRef& field, std::int64_t value, std::string_view where) {
+  // Shown as written (100000000, not 1e+08); the bound itself is a double.
+  if (!field.bound.admits(static_cast<double>(value)))
+    reject(field, std::to_string(value), where, field.bound.allowed);
+}
+
 void assign_from_text(const FieldRef& field, std::string_view text, std::string_view where) {
   auto parse_checked_double = [&](std::string_view t) {
     double v = 0;
@@ -96,7 +102,7 @@ void assign_from_text(const FieldRef& field, std::string_view text, std::string_
           const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
           if (ec != std::errc() || ptr != text.data() + text.size())
             reject(field, text, where, field.bound.allowed);
-          check_bound(field, static_cast<double>(v), where);
+          check_integer_bound(field, v, where);
           *target = v;
         } else if constexpr (std::is_same_v<T, bool>) {
           if (text == "true" || text == "1") *target = true;

@@ -55,18 +55,35 @@ Handle::~Handle() {
 
 H5File H5File::create(const std::filesystem::path& path) {
   silence_hdf5_once();
-  const hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  // The 1.8 file format (object header version 2): an attribute past the 64 KiB a compact
+  // object header message holds, e.g. the /parameters text of a scene with 1000 explicit
+  // grains, goes to dense storage instead of failing. Every HDF5 since 1.8 (2008) reads it.
+  Handle access(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+  if (!access.valid() || H5Pset_libver_bounds(access.get(), H5F_LIBVER_V18, H5F_LIBVER_V18) < 0)
+    throw core::IoError(path.string() + ": cannot set up the HDF5 file access");
+  const hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access.get());
   if (id < 0) throw core::IoError(path.string() + ": cannot create HDF5 file");
   return H5File(path, owned(id, H5Fclose));
 }
 
-H5File H5File::open_read(const std::filesystem::path& path) {
-  silence_hdf5_once();
+namespace {
+
+/// ConfigError naming the path unless it is an existing HDF5 file.
+void require_hdf5_file(const std::filesystem::path& path) {
   std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw core::ConfigError(path.string() + ": is a folder, expected an HDF5 file");
   if (!std::filesystem::is_regular_file(path, ec))
     throw core::ConfigError(path.string() + ": no such file");
   if (H5Fis_hdf5(path.c_str()) <= 0)
     throw core::ConfigError(path.string() + ": not an HDF5 file");
+}
+
+}  // namespace
+
+H5File H5File::open_read(const std::filesystem::path& path) {
+  silence_hdf5_once();
+  require_hdf5_file(path);
   const hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   if (id < 0) throw core::ConfigError(path.string() + ": cannot open HDF5 file (truncated?)");
   return H5File(path, owned(id, H5Fclose));
@@ -74,11 +91,7 @@ H5File H5File::open_read(const std::filesystem::path& path) {
 
 H5File H5File::open_read_write(const std::filesystem::path& path) {
   silence_hdf5_once();
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec))
-    throw core::ConfigError(path.string() + ": no such file");
-  if (H5Fis_hdf5(path.c_str()) <= 0)
-    throw core::ConfigError(path.string() + ": not an HDF5 file");
+  require_hdf5_file(path);
   const hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
   if (id < 0)
     throw core::ConfigError(path.string() + ": cannot open HDF5 file for writing (truncated?)");
@@ -112,7 +125,7 @@ H5Group H5Group::create_group(std::string_view name) const {
 
 H5Group H5Group::open_group(std::string_view name) const {
   const std::string n(name);
-  if (!has(name)) throw core::ConfigError(file_.string() + ": missing group '" + n + "'");
+  if (!has(name)) throw core::ConfigError(file_.string() + ": missing group '" + path_of(n) + "'");
   const hid_t g = H5Gopen2(group_.get(), n.c_str(), H5P_DEFAULT);
   if (g < 0) fail("cannot open group", name);
   return H5Group(owned(g, H5Gclose), name_ == "/" ? "/" + n : name_ + "/" + n, file_);
@@ -121,6 +134,52 @@ H5Group H5Group::open_group(std::string_view name) const {
 bool H5Group::has(std::string_view name) const {
   const std::string n(name);
   return H5Lexists(group_.get(), n.c_str(), H5P_DEFAULT) > 0;
+}
+
+std::string H5Group::path_of(std::string_view object) const {
+  if (object.empty()) return name_;
+  return (name_ == "/" ? "/" : name_ + "/") + std::string(object);
+}
+
+namespace {
+
+/// What an HDF5 type class holds, for messages ("strings: expected numbers").
+std::string class_name(hid_t type) {
+  switch (H5Tget_class(type)) {
+    case H5T_INTEGER: return "integers";
+    case H5T_FLOAT: return "floating-point numbers";
+    case H5T_STRING: return "strings";
+    case H5T_COMPOUND: return "compound records";
+    case H5T_ENUM: return "enumerations";
+    case H5T_VLEN: return "variable-length sequences";
+    case H5T_ARRAY: return "arrays";
+    case H5T_REFERENCE: return "references";
+    default: return "values of an unusual type";
+  }
+}
+
+bool is_numeric(hid_t type) {
+  const H5T_class_t c = H5Tget_class(type);
+  return c == H5T_INTEGER || c == H5T_FLOAT;
+}
+
+}  // namespace
+
+void H5Group::require_numeric_dataset(std::string_view name) const {
+  const std::string n(name);
+  Handle set(H5Dopen2(group_.get(), n.c_str(), H5P_DEFAULT), H5Dclose);
+  Handle type(set.valid() ? H5Dget_type(set.get()) : -1, H5Tclose);
+  if (!type.valid())
+    throw core::ConfigError(file_.string() + ": cannot open dataset '" + path_of(n) +
+                            "' (damaged file?)");
+  if (!is_numeric(type.get()))
+    throw core::ConfigError(file_.string() + ": dataset '" + path_of(n) + "' holds " +
+                            class_name(type.get()) + ": expected numbers");
+}
+
+void H5Group::refuse_unreadable(std::string_view name) const {
+  throw core::ConfigError(file_.string() + ": cannot read dataset '" + path_of(name) +
+                          "' (damaged or truncated file?)");
 }
 
 namespace {
@@ -200,12 +259,13 @@ void H5Group::write(std::string_view name, std::span<const std::uint8_t> values,
 
 std::vector<std::uint64_t> H5Group::dims(std::string_view name) const {
   const std::string n(name);
-  if (!has(name)) throw core::ConfigError(file_.string() + ": missing dataset '" + n + "'");
+  if (!has(name)) throw core::ConfigError(file_.string() + ": missing dataset '" + path_of(n) + "'");
   Handle set(H5Dopen2(group_.get(), n.c_str(), H5P_DEFAULT), H5Dclose);
-  if (!set.valid()) fail("cannot open dataset", name);
+  if (!set.valid())
+    throw core::ConfigError(file_.string() + ": '" + path_of(n) + "' is not a readable dataset");
   Handle space(H5Dget_space(set.get()), H5Sclose);
   const int rank = H5Sget_simple_extent_ndims(space.get());
-  if (rank < 0) fail("cannot read the shape of dataset", name);
+  if (rank < 0) refuse_unreadable(name);
   std::vector<hsize_t> shape(static_cast<std::size_t>(rank));
   H5Sget_simple_extent_dims(space.get(), shape.data(), nullptr);
   return {shape.begin(), shape.end()};
@@ -213,6 +273,7 @@ std::vector<std::uint64_t> H5Group::dims(std::string_view name) const {
 
 std::vector<double> H5Group::read_doubles(std::string_view name) const {
   const auto shape = dims(name);
+  require_numeric_dataset(name);
   const auto count = std::accumulate(shape.begin(), shape.end(), std::uint64_t{1},
                                      std::multiplies<>());
   std::vector<double> values(count);
@@ -220,7 +281,7 @@ std::vector<double> H5Group::read_doubles(std::string_view name) const {
   Handle set(H5Dopen2(group_.get(), n.c_str(), H5P_DEFAULT), H5Dclose);
   if (!set.valid() ||
       H5Dread(set.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) < 0)
-    fail("cannot read dataset", name);
+    refuse_unreadable(name);
   return values;
 }
 
@@ -250,24 +311,55 @@ void H5Group::attribute(std::string_view name, std::string_view value) const {
 
 double H5Group::read_double_attribute(std::string_view name) const {
   const std::string n(name);
+  if (!has_attribute(name))
+    throw core::ConfigError(file_.string() + ": missing attribute '" + path_of(n) + "'");
   Handle attr(H5Aopen(group_.get(), n.c_str(), H5P_DEFAULT), H5Aclose);
+  Handle type(attr.valid() ? H5Aget_type(attr.get()) : -1, H5Tclose);
+  if (!type.valid())
+    throw core::ConfigError(file_.string() + ": cannot open attribute '" + path_of(n) + "'");
+  if (!is_numeric(type.get()))
+    throw core::ConfigError(file_.string() + ": attribute '" + path_of(n) + "' holds " +
+                            class_name(type.get()) + ": expected a number");
+  Handle space(H5Aget_space(attr.get()), H5Sclose);
+  if (H5Sget_simple_extent_npoints(space.get()) != 1)
+    throw core::ConfigError(file_.string() + ": attribute '" + path_of(n) +
+                            "' holds several values: expected one number");
   double v = 0;
-  if (!attr.valid() || H5Aread(attr.get(), H5T_NATIVE_DOUBLE, &v) < 0)
-    throw core::ConfigError(file_.string() + ": missing or non-numeric attribute '" + n + "'");
+  if (H5Aread(attr.get(), H5T_NATIVE_DOUBLE, &v) < 0)
+    throw core::ConfigError(file_.string() + ": cannot read attribute '" + path_of(n) + "'");
   return v;
 }
 
 std::string H5Group::read_string_attribute(std::string_view name) const {
   const std::string n(name);
+  if (!has_attribute(name))
+    throw core::ConfigError(file_.string() + ": missing attribute '" + path_of(n) + "'");
   Handle attr(H5Aopen(group_.get(), n.c_str(), H5P_DEFAULT), H5Aclose);
-  if (!attr.valid())
-    throw core::ConfigError(file_.string() + ": missing attribute '" + n + "'");
-  Handle type(H5Aget_type(attr.get()), H5Tclose);
-  if (H5Tget_class(type.get()) != H5T_STRING || H5Tis_variable_str(type.get()) > 0)
-    throw core::ConfigError(file_.string() + ": attribute '" + n + "' is not a fixed string");
+  Handle type(attr.valid() ? H5Aget_type(attr.get()) : -1, H5Tclose);
+  if (!type.valid())
+    throw core::ConfigError(file_.string() + ": cannot open attribute '" + path_of(n) + "'");
+  if (H5Tget_class(type.get()) != H5T_STRING)
+    throw core::ConfigError(file_.string() + ": attribute '" + path_of(n) + "' holds " +
+                            class_name(type.get()) + ": expected a string");
+  Handle space(H5Aget_space(attr.get()), H5Sclose);
+  if (H5Sget_simple_extent_npoints(space.get()) != 1)
+    throw core::ConfigError(file_.string() + ": attribute '" + path_of(n) +
+                            "' holds several strings: expected one");
+  if (H5Tis_variable_str(type.get()) > 0) {
+    // Variable-length, as h5py and most other writers store a str attribute.
+    Handle memory(H5Tcopy(H5T_C_S1), H5Tclose);
+    H5Tset_size(memory.get(), H5T_VARIABLE);
+    H5Tset_cset(memory.get(), H5Tget_cset(type.get()));
+    char* text = nullptr;
+    if (H5Aread(attr.get(), memory.get(), &text) < 0)
+      throw core::ConfigError(file_.string() + ": cannot read attribute '" + path_of(n) + "'");
+    std::string value = text == nullptr ? std::string() : std::string(text);
+    H5free_memory(text);
+    return value;
+  }
   std::string value(H5Tget_size(type.get()), '\0');
   if (H5Aread(attr.get(), type.get(), value.data()) < 0)
-    throw core::ConfigError(file_.string() + ": cannot read attribute '" + n + "'");
+    throw core::ConfigError(file_.string() + ": cannot read attribute '" + path_of(n) + "'");
   value.resize(value.find_last_not_of('\0') + 1);
   return value;
 }
@@ -355,17 +447,19 @@ bool append_to(hid_t group, const std::string& name, const void* data, std::size
 
 std::vector<std::int64_t> H5Group::read_int64s(std::string_view name) const {
   std::vector<std::int64_t> values;
-  if (!read_all(group_.get(), std::string(name), H5T_NATIVE_INT64, element_count(dims(name)),
-                values))
-    fail("cannot read dataset", name);
+  const std::uint64_t count = element_count(dims(name));
+  require_numeric_dataset(name);
+  if (!read_all(group_.get(), std::string(name), H5T_NATIVE_INT64, count, values))
+    refuse_unreadable(name);
   return values;
 }
 
 std::vector<std::uint8_t> H5Group::read_bytes(std::string_view name) const {
   std::vector<std::uint8_t> values;
-  if (!read_all(group_.get(), std::string(name), H5T_NATIVE_UINT8, element_count(dims(name)),
-                values))
-    fail("cannot read dataset", name);
+  const std::uint64_t count = element_count(dims(name));
+  require_numeric_dataset(name);
+  if (!read_all(group_.get(), std::string(name), H5T_NATIVE_UINT8, count, values))
+    refuse_unreadable(name);
   return values;
 }
 
@@ -518,10 +612,13 @@ std::int64_t H5Group::read_int64_attribute(std::string_view name) const {
   const std::string n(name);
   Handle attr(H5Aopen(group_.get(), n.c_str(), H5P_DEFAULT), H5Aclose);
   std::int64_t v = 0;
-  if (!attr.valid()) throw core::ConfigError(file_.string() + ": missing attribute '" + n + "'");
+  if (!attr.valid())
+    throw core::ConfigError(file_.string() + ": missing attribute '" + path_of(n) + "'");
   Handle type(H5Aget_type(attr.get()), H5Tclose);
-  if (H5Tget_class(type.get()) != H5T_INTEGER || H5Aread(attr.get(), H5T_NATIVE_INT64, &v) < 0)
-    throw core::ConfigError(file_.string() + ": attribute '" + n + "' is not an integer");
+  Handle space(H5Aget_space(attr.get()), H5Sclose);
+  if (H5Tget_class(type.get()) != H5T_INTEGER || H5Sget_simple_extent_npoints(space.get()) != 1 ||
+      H5Aread(attr.get(), H5T_NATIVE_INT64, &v) < 0)
+    throw core::ConfigError(file_.string() + ": attribute '" + path_of(n) + "' is not an integer");
   return v;
 }
 
@@ -549,11 +646,12 @@ std::vector<std::string> H5Group::read_strings(std::string_view name) const {
   const std::string n(name);
   const auto shape = dims(name);
   if (shape.size() != 1)
-    throw core::ConfigError(file_.string() + ": dataset '" + n + "' is not 1-D");
+    throw core::ConfigError(file_.string() + ": dataset '" + path_of(n) + "' is not 1-D");
   Handle set(H5Dopen2(group_.get(), n.c_str(), H5P_DEFAULT), H5Dclose);
   Handle file_type(H5Dget_type(set.get()), H5Tclose);
   if (!set.valid() || H5Tget_class(file_type.get()) != H5T_STRING)
-    throw core::ConfigError(file_.string() + ": dataset '" + n + "' is not a string dataset");
+    throw core::ConfigError(file_.string() + ": dataset '" + path_of(n) + "' holds " +
+                            class_name(file_type.get()) + ": expected strings");
   const std::size_t count = shape[0];
   std::vector<std::string> out;
   out.reserve(count);
@@ -564,7 +662,7 @@ std::vector<std::string> H5Group::read_strings(std::string_view name) const {
     H5Tset_cset(type.get(), H5Tget_cset(file_type.get()));
     std::vector<char*> text(count, nullptr);
     if (H5Dread(set.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, text.data()) < 0)
-      fail("cannot read dataset", name);
+      refuse_unreadable(name);
     for (const char* t : text) out.emplace_back(t == nullptr ? "" : t);
     // HDF5 allocated the strings; it must free them too.
     Handle space(H5Dget_space(set.get()), H5Sclose);
@@ -574,7 +672,7 @@ std::vector<std::string> H5Group::read_strings(std::string_view name) const {
   const std::size_t width = H5Tget_size(file_type.get());
   std::string block(width * count, '\0');
   if (H5Dread(set.get(), file_type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, block.data()) < 0)
-    fail("cannot read dataset", name);
+    refuse_unreadable(name);
   for (std::size_t i = 0; i < count; ++i) {
     std::string v = block.substr(i * width, width);
     v.resize(v.find_last_not_of('\0') + 1);

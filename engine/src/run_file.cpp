@@ -51,6 +51,16 @@ void truncate_time_dependent(const H5Group& g, std::int64_t rows, const std::str
   }
 }
 
+/// ConfigError unless `root` is a run file's root: its schema names the value found.
+void require_run_schema(const H5Group& root, const std::string& file) {
+  const std::string schema =
+      root.has_attribute("schema") ? root.read_string_attribute("schema") : std::string();
+  if (schema != kRunSchema)
+    throw core::ConfigError(file + ": not a dilatancy run file (expected schema " +
+                            std::string(kRunSchema) + ", found " +
+                            (schema.empty() ? std::string("no schema attribute") : schema) + ")");
+}
+
 std::int64_t lookup(const RunFile::Lengths& keep, const std::string& key) {
   const auto it = keep.find(key);
   return it == keep.end() ? 0 : it->second;
@@ -118,57 +128,76 @@ RunFile RunFile::open_for_resume(const std::filesystem::path& partial_path, cons
   std::filesystem::remove(staging, ec);  // a flush that was killed before its rename
   if (!std::filesystem::is_regular_file(partial_path, ec))
     throw core::ConfigError(p + ": no such file (nothing to resume)");
+  // The partial itself is checked first, so that a refusal names it (not the staging copy).
+  require_run_schema(H5File::open_read(partial_path).root(), p);
   std::filesystem::copy_file(partial_path, staging, ec);
   if (ec) throw core::IoError(staging.string() + ": cannot stage the resume: " + ec.message());
-  H5File file = H5File::open_read_write(staging);
-  {
-    const H5Group root = file.root();
-    if (!root.has_attribute("schema") || root.read_string_attribute("schema") != kRunSchema)
-      throw core::ConfigError(p + ": not a dilatancy run file (expected schema " +
-                              std::string(kRunSchema) + ")");
-    // A kill between finish()'s marker and its rename: the run continues, so it is not done.
-    root.attribute("complete", std::int64_t{0});
-
-    const H5Group observables = root.open_group("observables");
-    for (const auto& name : observables.member_names()) {
-      if (name == "profiles") continue;
-      const H5Group g = observables.open_group(name);
-      const std::string key = series_key(name);
-      const std::int64_t rows = lookup(keep, key);
-      truncate_time_dependent(g, rows, p);
-      run.series_index_.emplace(name, run.series_.size());
-      run.series_.push_back(Series{name, g.read_string_attribute("unit"),
-                                   g.read_string_attribute("description"), true, {}, {}, {}});
-      run.flushed_[key] = rows;
+  // A refused resume leaves no staging copy behind.
+  struct RemoveOnFailure {
+    const std::filesystem::path& path;
+    bool armed = true;
+    ~RemoveOnFailure() {
+      std::error_code ignored;
+      if (armed) std::filesystem::remove(path, ignored);
     }
-    const H5Group particles = root.open_group("particles");
-    if (particles.has("grains")) {
-      const H5Group grains = particles.open_group("grains");
-      run.radius_ = grains.read_doubles("radius");
-      run.species_ = grains.read_bytes("species");
-      run.grains_on_disk_ = true;
-      const std::int64_t frames = lookup(keep, kGrains);
-      truncate_time_dependent(grains.open_group("position"), frames, p);
-      truncate_time_dependent(grains.open_group("velocity"), frames, p);
-      truncate_time_dependent(grains.open_group("box").open_group("edges"), frames, p);
-      run.flushed_[kGrains] = frames;
-    }
-    for (const auto& [key, rows] : keep)
-      if (rows > 0 && !run.flushed_.contains(key))
-        throw core::ConfigError(p + ": the checkpoint records " + std::to_string(rows) +
-                                " rows of '" + key + "', which this run file does not have");
+  } cleanup{staging};
+  try {
+    H5File file = H5File::open_read_write(staging);
+    {
+      const H5Group root = file.root();
+      // A kill between finish()'s marker and its rename: the run continues, so it is not done.
+      root.attribute("complete", std::int64_t{0});
 
-    const H5Group provenance = root.open_group("provenance");
-    std::string resumes = provenance.has_attribute("resume_command_lines")
-                              ? provenance.read_string_attribute("resume_command_lines")
-                              : std::string();
-    resumes += std::string(command_line) + "\n";
-    provenance.attribute("resume_command_lines", std::string_view(resumes));
+      const H5Group observables = root.open_group("observables");
+      for (const auto& name : observables.member_names()) {
+        if (name == "profiles") continue;
+        const H5Group g = observables.open_group(name);
+        const std::string key = series_key(name);
+        const std::int64_t rows = lookup(keep, key);
+        truncate_time_dependent(g, rows, p);
+        run.series_index_.emplace(name, run.series_.size());
+        run.series_.push_back(Series{name, g.read_string_attribute("unit"),
+                                     g.read_string_attribute("description"), true, {}, {}, {}});
+        run.flushed_[key] = rows;
+      }
+      const H5Group particles = root.open_group("particles");
+      if (particles.has("grains")) {
+        const H5Group grains = particles.open_group("grains");
+        run.radius_ = grains.read_doubles("radius");
+        run.species_ = grains.read_bytes("species");
+        run.grains_on_disk_ = true;
+        const std::int64_t frames = lookup(keep, kGrains);
+        truncate_time_dependent(grains.open_group("position"), frames, p);
+        truncate_time_dependent(grains.open_group("velocity"), frames, p);
+        truncate_time_dependent(grains.open_group("box").open_group("edges"), frames, p);
+        run.flushed_[kGrains] = frames;
+      }
+      for (const auto& [key, rows] : keep)
+        if (rows > 0 && !run.flushed_.contains(key))
+          throw core::ConfigError(p + ": the checkpoint records " + std::to_string(rows) +
+                                  " rows of '" + key + "', which this run file does not have");
+
+      const H5Group provenance = root.open_group("provenance");
+      std::string resumes = provenance.has_attribute("resume_command_lines")
+                                ? provenance.read_string_attribute("resume_command_lines")
+                                : std::string();
+      resumes += std::string(command_line) + "\n";
+      provenance.attribute("resume_command_lines", std::string_view(resumes));
+    }
+    file.close();
+  } catch (const core::ConfigError& e) {
+    // Name the file the user knows, not its staging copy.
+    std::string message = e.what();
+    const std::string copy = staging.string();
+    for (std::size_t at = message.find(copy); at != std::string::npos;
+         at = message.find(copy, at + p.size()))
+      message.replace(at, copy.size(), p);
+    throw core::ConfigError(message);
   }
-  file.close();
   sync_to_disk(staging);
   std::filesystem::rename(staging, partial_path, ec);
   if (ec) throw core::IoError(p + ": cannot move the resumed file into place: " + ec.message());
+  cleanup.armed = false;
   return run;
 }
 
@@ -424,9 +453,7 @@ H5File open_run_for_reading(const std::filesystem::path& path, bool allow_incomp
   H5File file = H5File::open_read(path);
   {
     const H5Group root = file.root();
-    if (!root.has_attribute("schema") || root.read_string_attribute("schema") != kRunSchema)
-      throw core::ConfigError(path.string() + ": not a dilatancy run file (expected schema " +
-                              std::string(kRunSchema) + ")");
+    require_run_schema(root, path.string());
     if (!allow_incomplete &&
         (!root.has_attribute("complete") || root.read_int64_attribute("complete") != 1))
       throw core::ConfigError(path.string() +

@@ -10,6 +10,10 @@
 
 namespace dilatancy::io {
 
+namespace {
+std::string one_line(std::string text);
+}  // namespace
+
 struct TomlDocument::Impl {
   toml::table root;
   std::map<std::string, std::vector<std::string>, std::less<>> keys_read;  // table → its known keys
@@ -18,6 +22,8 @@ struct TomlDocument::Impl {
 
 TomlDocument::TomlDocument(const std::filesystem::path& file) : path_(file), impl_(new Impl) {
   std::error_code ec;
+  if (std::filesystem::is_directory(file, ec))
+    throw core::ConfigError(file.string() + ": is a folder, expected a configuration file");
   if (!std::filesystem::is_regular_file(file, ec))
     throw core::ConfigError(file.string() + ": no such configuration file");
   try {
@@ -26,7 +32,7 @@ TomlDocument::TomlDocument(const std::filesystem::path& file) : path_(file), imp
     std::ostringstream msg;
     msg << file.string() << ":" << e.source().begin.line << ":" << e.source().begin.column
         << ": not valid TOML: " << e.description();
-    throw core::ConfigError(msg.str());
+    throw core::ConfigError(one_line(msg.str()));
   }
 }
 
@@ -35,6 +41,13 @@ TomlDocument::TomlDocument(TomlDocument&&) noexcept = default;
 TomlDocument& TomlDocument::operator=(TomlDocument&&) noexcept = default;
 
 namespace {
+
+/// Line breaks become spaces: every error is one line (the exit-2 contract of tool_main.hpp).
+std::string one_line(std::string text) {
+  for (char& c : text)
+    if (c == '\n' || c == '\r') c = ' ';
+  return text;
+}
 
 std::string type_name(const toml::node& n) {
   switch (n.type()) {
@@ -48,10 +61,14 @@ std::string type_name(const toml::node& n) {
   }
 }
 
+/// The value as the message shows it: on one line (a table or an array of tables prints
+/// several), and cut short past 60 characters (a list of 1000 positions given as a scalar).
 std::string node_text(const toml::node& n) {
   std::ostringstream s;
   n.visit([&s](const auto& v) { s << v; });
-  return s.str();
+  std::string text = one_line(s.str());
+  if (text.size() > 60) text = text.substr(0, 57) + "...";
+  return text;
 }
 
 }  // namespace
@@ -76,12 +93,14 @@ void TomlDocument::read(std::string_view table, const core::FieldList& fields) {
     std::visit(
         [&](auto* target) {
           using T = std::remove_pointer_t<decltype(target)>;
-          auto wrong_type = [&](std::string_view expected) {
-            throw core::ConfigError(where + " = " + node_text(*v) + " (" + type_name(*v) +
+          auto wrong_type_of = [&](const toml::node& n, const std::string& at,
+                                   std::string_view expected) {
+            throw core::ConfigError(at + " = " + node_text(n) + " (" + type_name(n) +
                                     "): expected " + std::string(expected));
           };
+          auto wrong_type = [&](std::string_view expected) { wrong_type_of(*v, where, expected); };
           auto number = [&](const toml::node& n, const std::string& at) {
-            if (!n.is_number()) wrong_type(field.bound.allowed);
+            if (!n.is_number()) wrong_type_of(n, at, field.bound.allowed);
             const double x = n.is_integer() ? static_cast<double>(*n.value<std::int64_t>())
                                             : *n.value<double>();
             core::check_bound(field, x, at);
@@ -99,7 +118,7 @@ void TomlDocument::read(std::string_view table, const core::FieldList& fields) {
           } else if constexpr (std::is_same_v<T, std::int64_t>) {
             if (!v->is_integer()) wrong_type(field.bound.allowed);
             const auto x = *v->value<std::int64_t>();
-            core::check_bound(field, static_cast<double>(x), where);
+            core::check_integer_bound(field, x, where);
             *target = x;
           } else if constexpr (std::is_same_v<T, bool>) {
             if (!v->is_boolean()) wrong_type("true or false");

@@ -1,10 +1,12 @@
 #include "dilatancy/fit/collected_table.hpp"
 
 #include <fstream>
+#include <tuple>
 #include <variant>
 
 #include "dilatancy/core/error.hpp"
 #include "dilatancy/core/json_writer.hpp"
+#include "dilatancy/core/parameter.hpp"
 #include "dilatancy/io/atomic_output.hpp"
 #include "dilatancy/io/h5_file.hpp"
 
@@ -251,6 +253,23 @@ CollectedTable read_collected_table(const std::filesystem::path& h5_path) {
                               " table");
   CollectedTable t;
   t.points = read_columns(root.open_group("points"), h5_path, kPointColumns);
+  // The columns every fit computes with: a row that collect could not have written (NaN,
+  // a negative speed) is refused here, naming the row, rather than deep inside a fit.
+  // (f_mean, F, x, phi, ... may be NaN: they are documented as such.)
+  using P = CollectedPoint;
+  const std::tuple<const char*, double P::*, core::Bound> checked[] = {
+      {"U", &P::U, core::bounds::non_negative},
+      {"gamma", &P::gamma, core::bounds::non_negative},
+      {"mean_delta", &P::mean_delta, core::bounds::finite},
+      {"mean_delta_error", &P::mean_delta_error, core::bounds::non_negative},
+      {"sigma", &P::sigma, core::bounds::positive},
+      {"g", &P::g, core::bounds::non_negative}};
+  for (std::size_t row = 0; row < t.points.size(); ++row)
+    for (const auto& [name, member, bound] : checked)
+      if (!bound.admits(t.points[row].*member))
+        throw core::ConfigError(h5_path.string() + ": /points/" + name + " at row " + std::to_string(row) +
+                                " = " + core::format_double(t.points[row].*member) + ": expected " +
+                                std::string(bound.allowed) + " (damaged table? collect it again)");
   t.uc = read_columns(root.open_group("uc"), h5_path, kUcColumns);
   t.tool_version = root.read_string_attribute("tool_version");
   t.created_by = root.read_string_attribute("created_by");

@@ -58,6 +58,23 @@ std::size_t uniform_length(const std::vector<double>& t, const io::H5File& f, st
   return n;
 }
 
+/// ConfigError naming the file and the dataset at the first non-finite value: the engine
+/// never writes one, so the file was damaged, and a reduction of it would write NaN.
+void require_finite(const std::vector<double>& values, const io::H5File& f, std::string_view dataset) {
+  for (std::size_t i = 0; i < values.size(); ++i)
+    if (!std::isfinite(values[i]))
+      throw core::ConfigError(where(f, dataset) + " holds " + format_double(values[i]) + " at sample " +
+                              std::to_string(i) + ": expected finite numbers (damaged file?)");
+}
+
+/// A scene parameter the reduction computes with: finite and within `bound`.
+double checked(double value, const io::H5File& f, std::string_view what, const core::Bound& bound) {
+  if (!bound.admits(value))
+    throw core::ConfigError(where(f, what) + " = " + format_double(value) + ": expected " +
+                            std::string(bound.allowed) + " (damaged file?)");
+  return value;
+}
+
 double attribute_or(const io::H5Group& g, std::string_view name, double fallback) {
   return g.has_attribute(name) ? g.read_double_attribute(name) : fallback;
 }
@@ -118,6 +135,8 @@ RunData read_run(const io::H5File& file) {
     const io::H5Group delta = obs.open_group("delta");
     r.time = delta.read_doubles("time");
     r.delta = delta.read_doubles("value");
+    require_finite(r.time, file, "/observables/delta/time");
+    require_finite(r.delta, file, "/observables/delta/value");
     if (r.time.size() != r.delta.size())
       throw core::ConfigError(where(file, "/observables/delta") + ": time and value differ in length");
     const std::size_t n = uniform_length(r.time, file, "/observables/delta");
@@ -132,6 +151,8 @@ RunData read_run(const io::H5File& file) {
     const io::H5Group py = obs.open_group("piston_y");
     r.piston_time = py.read_doubles("time");
     r.piston_y = py.read_doubles("value");
+    require_finite(r.piston_time, file, "/observables/piston_y/time");
+    require_finite(r.piston_y, file, "/observables/piston_y/value");
     const std::size_t n = std::min(r.piston_time.size(), r.piston_y.size());
     r.piston_time.resize(n);
     r.piston_y.resize(n);
@@ -143,19 +164,38 @@ RunData read_run(const io::H5File& file) {
       r.vx = read_profile(p, "vx");
       r.phi = read_profile(p, "area_fraction");
       r.temperature = read_profile(p, "granular_temperature");
+      for (const auto& [name, values] : {std::pair{"vx/y", &r.y}, {"vx/value", &r.vx},
+                                         {"area_fraction/value", &r.phi},
+                                         {"granular_temperature/value", &r.temperature}}) {
+        const std::string dataset = "/observables/profiles/" + std::string(name);
+        require_finite(*values, file, dataset);
+        if (values->size() != r.y.size())
+          throw core::ConfigError(where(file, dataset) + " has " + std::to_string(values->size()) +
+                                  " bins, /observables/profiles/vx/y " + std::to_string(r.y.size()) +
+                                  ": expected one value per bin (damaged file?)");
+      }
     }
   }
   r.rest_height = attribute_or(obs, "rest_height", kNaN);
+  if (obs.has_attribute("rest_height"))
+    checked(r.rest_height, file, "/observables rest_height", core::bounds::finite);
   const io::H5Group parameters = root.open_group("parameters");
-  r.gamma = read_gamma(file, parameters, r.gamma_source);
-  r.sigma = section_attribute(parameters, "grains", "sigma1", 1.0);
-  r.g = section_attribute(parameters, "gravity", "g", 1.0);
-  r.U = section_attribute(parameters, "shear", "U", 0.0);
-  r.wall_band = 0.5 * section_attribute(parameters, "walls", "d_max", 2.0);
+  namespace bounds = core::bounds;
+  r.gamma = checked(read_gamma(file, parameters, r.gamma_source), file, "/parameters/contact gamma",
+                    bounds::non_negative);
+  r.sigma = checked(section_attribute(parameters, "grains", "sigma1", 1.0), file, "/parameters/grains sigma1",
+                    bounds::positive);
+  r.g = checked(section_attribute(parameters, "gravity", "g", 1.0), file, "/parameters/gravity g",
+                bounds::non_negative);
+  r.U = checked(section_attribute(parameters, "shear", "U", 0.0), file, "/parameters/shear U",
+                bounds::non_negative);
+  r.wall_band = 0.5 * checked(section_attribute(parameters, "walls", "d_max", 2.0), file,
+                              "/parameters/walls d_max", bounds::positive);
   // The engine records the effective start (run.profile_start may be left to its default,
   // half the duration); older files only have the scene key.
-  r.profile_start = attribute_or(obs, "profile_start",
-                                 section_attribute(parameters, "run", "profile_start", 0.0));
+  r.profile_start = checked(attribute_or(obs, "profile_start",
+                                         section_attribute(parameters, "run", "profile_start", 0.0)),
+                            file, "/observables profile_start", bounds::finite);
   return r;
 }
 

@@ -105,13 +105,21 @@ void add_flags(std::vector<std::string>& known, Cfg& cfg) {
   }
 }
 
+/// True for `major` itself ("dilatancy.fit/1") and its later minor versions ("dilatancy.fit/1.2"):
+/// a reader takes what it was written for and refuses another major version. (The names are
+/// spelt here, not taken from fitting/, which this tool does not depend on.)
+bool schema_is(const std::string& schema, std::string_view major) {
+  return schema == major || (schema.size() > major.size() && schema.compare(0, major.size(), major) == 0 &&
+                             schema[major.size()] == '.');
+}
+
 /// --fit FIT.h5: the parameters `dilatancy-fit fit` found, its group /reduced_model, whose
 /// attributes are ModelParameters' keys (docs/fitting.md).
 void read_fit(const std::filesystem::path& file, Settings& s) {
   const io::H5File h5 = io::H5File::open_read(file);
   const io::H5Group root = h5.root();
   const std::string schema = root.has_attribute("schema") ? root.read_string_attribute("schema") : "";
-  if (schema.rfind("dilatancy.fit/", 0) != 0)
+  if (!schema_is(schema, "dilatancy.fit/1"))
     throw core::ConfigError("--fit " + file.string() + ": not a fit file (schema '" + schema +
                             "', expected dilatancy.fit/1 from dilatancy-fit fit)");
   if (!root.has("reduced_model")) {
@@ -142,7 +150,7 @@ reduced::MeasuredPoints read_measured(const std::filesystem::path& file, const s
   const io::H5File h5 = io::H5File::open_read(file);
   const io::H5Group root = h5.root();
   const std::string schema = root.has_attribute("schema") ? root.read_string_attribute("schema") : "";
-  if (schema.rfind("dilatancy.collected/", 0) != 0 || !root.has("points"))
+  if (!schema_is(schema, "dilatancy.collected/1") || !root.has("points"))
     throw core::ConfigError("--table " + file.string() + ": not a collected table (schema '" +
                             schema + "', expected dilatancy.collected/1 from dilatancy-fit collect)");
   const io::H5Group p = root.open_group("points");
@@ -150,6 +158,12 @@ reduced::MeasuredPoints read_measured(const std::filesystem::path& file, const s
                             delta = p.read_doubles("mean_delta"),
                             error = p.read_doubles("mean_delta_error");
   const std::vector<std::string> laws = p.has("law") ? p.read_strings("law") : std::vector<std::string>{};
+  // One row per run: a column of another length is a damaged table, not fewer runs.
+  for (const auto& [name, size] : {std::pair{"gamma", gamma.size()}, {"mean_delta", delta.size()},
+                                   {"mean_delta_error", error.size()}, {"law", laws.empty() ? U.size() : laws.size()}})
+    if (size != U.size())
+      throw core::ConfigError("--table " + file.string() + ": /points/" + name + " has " + std::to_string(size) +
+                              " rows, /points/U " + std::to_string(U.size()) + ": expected one row per run");
   reduced::MeasuredPoints m;
   m.source = file.string();
   for (std::size_t i = 0; i < U.size() && i < gamma.size() && i < delta.size() && i < error.size(); ++i) {

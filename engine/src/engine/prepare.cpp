@@ -145,8 +145,11 @@ std::optional<PreparedState> load_prepared(const std::filesystem::path& file, co
   if (!std::filesystem::is_regular_file(file, ec)) return std::nullopt;
   const io::H5File h5 = io::H5File::open_read(file);
   const io::H5Group root = h5.root();
-  if (!root.has_attribute("schema") || root.read_string_attribute("schema") != "dilatancy.prepared/1")
-    throw core::ConfigError(file.string() + ": not a dilatancy prepared state");
+  const std::string schema = root.has_attribute("schema") ? root.read_string_attribute("schema") : "";
+  if (schema != "dilatancy.prepared/1")
+    throw core::ConfigError(file.string() + ": not a dilatancy prepared state (expected schema "
+                            "dilatancy.prepared/1, found " + (schema.empty() ? "none" : schema) +
+                            "; remove it to prepare again)");
   if (root.read_string_attribute("key") != key) return std::nullopt;  // a hash collision
   PreparedState p;
   p.q = root.read_doubles("q");
@@ -160,6 +163,18 @@ std::optional<PreparedState> load_prepared(const std::filesystem::path& file, co
   p.prepare_time = root.read_double_attribute("prepare_time");
   p.compress_time = root.read_double_attribute("compress_time");
   p.steps = static_cast<std::int64_t>(root.read_double_attribute("steps"));
+  // save_prepared() writes a state at rest, all finite; anything else was damaged afterwards,
+  // and a run started from it would only fail later, far from the cause.
+  for (const auto& [name, values] : {std::pair{"q", &p.q}, {"v", &p.v}})
+    for (std::size_t i = 0; i < values->size(); ++i)
+      if (!std::isfinite((*values)[i]))
+        throw core::ConfigError(file.string() + ": dataset '" + name + "' holds " +
+                                core::format_double((*values)[i]) + " at index " + std::to_string(i) +
+                                ": a prepared state holds finite numbers only (damaged file? remove it to "
+                                "prepare again)");
+  if (!(std::isfinite(p.rest_height) && p.rest_height > 0.0))
+    throw core::ConfigError(file.string() + ": attribute rest_height = " + core::format_double(p.rest_height) +
+                            ": expected a finite height > 0 (damaged file? remove it to prepare again)");
   p.reused = true;
   p.file = file;
   return p;

@@ -28,6 +28,7 @@ namespace dilatancy::dynamics {
 namespace {
 
 using core::format_double;
+using core::ConfigError;
 using core::NumericalError;
 
 /// The one piece of global state: a signal handler can only set a flag.
@@ -61,6 +62,38 @@ void require_finite(const state::Coords& q, const state::Coords& v, std::size_t 
                          format_double(t) + ": the run is unstable (check integrator.dt against "
                          "the Δt_crit printed at start); the last checkpoint is intact");
   }
+}
+
+/// Refuses, naming the file, a checkpoint that lacks an entry the resume needs, holds one of
+/// the wrong size, or records a step outside the run: bad input (exit 2), before anything
+/// touches the run's .partial — never a crash on a missing array, nor a silent restart from
+/// step 0. `state_size` is the number of q (and v, a) values, `profile_size` that of the
+/// profile accumulator's state.
+void require_resumable(const io::Checkpoint& c, const std::filesystem::path& file, std::size_t state_size,
+                       std::size_t profile_size, std::int64_t total_steps) {
+  const std::pair<const char*, std::size_t> arrays[] = {
+      {"q", state_size}, {"v", state_size},     {"a", state_size},         {"q_built", state_size},
+      {"piston_built", 2}, {"account", 5},      {"energy0", 1},            {"profiles", profile_size}};
+  for (const auto& [key, size] : arrays) {
+    const auto it = c.arrays.find(key);
+    if (it == c.arrays.end())
+      throw ConfigError(file.string() + ": array '" + key + "' is missing: not a complete checkpoint of this run");
+    if (it->second.size() != size)
+      throw ConfigError(file.string() + ": array '" + key + "' has " + std::to_string(it->second.size()) +
+                        " numbers, expected " + std::to_string(size) + " for this scene");
+  }
+  if (!c.arrays.contains("delta_window"))
+    throw ConfigError(file.string() + ": array 'delta_window' is missing: not a complete checkpoint of this run");
+  const auto step = c.integers.find("step");
+  if (step == c.integers.end())
+    throw ConfigError(file.string() + ": integer 'step' is missing: not a complete checkpoint of this run");
+  if (step->second < 0 || step->second > total_steps)
+    throw ConfigError(file.string() + ": integer 'step' = " + std::to_string(step->second) +
+                      ": expected a step in [0, " + std::to_string(total_steps) + "] (the run's length)");
+  for (const auto& [key, rows] : c.integers)
+    if (key.rfind("run_file/", 0) == 0 && rows < 0)
+      throw ConfigError(file.string() + ": integer '" + key + "' = " + std::to_string(rows) +
+                        ": expected a row count >= 0");
 }
 
 /// The scene as a checkpoint records it: without integrator.threads, which does not change a
@@ -221,6 +254,7 @@ class ShearRun {
     double energy0 = 0.0;
     if (checkpoint) {
       auto& c = *checkpoint;
+      require_resumable(c, ckpt_file, geometry.state_size(), profiles.state().size(), total_steps);
       io::RunFile::Lengths keep;
       for (const auto& [k, value] : c.integers)
         if (k.rfind("run_file/", 0) == 0) keep[k.substr(9)] = value;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "dilatancy/contact/pair_class.hpp"
 #include "dilatancy/core/error.hpp"
@@ -117,6 +118,17 @@ void validate(SceneConfig& s) {
                                             ": expected >= run.sample_dt = " + format_double(r.sample_dt));
   require(r.duration >= r.sample_dt, "run.duration = " + format_double(r.duration) +
                                          ": expected >= run.sample_dt = " + format_double(r.sample_dt));
+  // Step counts are 64-bit integers: a typo such as duration = 2e300 or dt = 1e-30 would
+  // overflow them (and run "complete" with no step) or never end. 1e12 steps is years of CPU.
+  constexpr double kMaxSteps = 1e12;
+  auto steps = [&](const char* key, double time) {
+    char count[32];
+    std::snprintf(count, sizeof count, "%.3g", time / dt);
+    require(time / dt <= kMaxSteps, std::string(key) + " / integrator.dt = " + format_double(time) + " / " +
+                                        format_double(dt) + " = " + count + " steps: expected at most 1e12");
+  };
+  steps("run.duration", r.duration);
+  if (s.prepare.enabled) steps("prepare.max_time", s.prepare.max_time);
   (void)resolved_gamma(s);  // range errors of restitution / damping_ratio surface here
 }
 
@@ -170,7 +182,13 @@ SceneConfig load_scene(const std::filesystem::path& file, const std::vector<std:
     doc.require_all_consumed();
   }
   for (const auto& o : overrides) apply_override(s, o);
-  validate(s);
+  try {
+    validate(s);
+  } catch (const ConfigError& e) {
+    // The cross-key checks name keys; the file (and whether --set took part) makes it findable.
+    if (file.empty()) throw;
+    throw ConfigError(file.string() + (overrides.empty() ? ": " : " with --set: ") + e.what());
+  }
   return s;
 }
 

@@ -79,7 +79,11 @@ SweepPlan load_sweep_plan(const std::filesystem::path& file) {
   scene::SceneConfig shared = scene::load_scene(base, {});
   scene::for_each_table(shared, [&](std::string_view name, const core::FieldList& fields) { doc.read(name, fields); });
   doc.require_all_consumed();
-  scene::validate(shared);
+  try {
+    scene::validate(shared);
+  } catch (const ConfigError& e) {
+    throw ConfigError(file.string() + ": " + e.what());
+  }
 
   for (const auto& [key, list] : {std::pair{"U", &axes.U}, {"gamma", &axes.gamma}, {"seed", &axes.seed}}) {
     if (list->empty())

@@ -43,6 +43,8 @@ void assign_from_text(const FieldRef& field, std::string_view text, std::string_
 
 /// Checks a numeric value against the field's bound, throwing ConfigError on failure.
 void check_bound(const FieldRef& field, double value, std::string_view where);
+/// The same for an integer field, showing the value as an integer.
+void check_integer_bound(const FieldRef& field, std::int64_t value, std::string_view where);
 
 /// The current value as TOML text (shortest round-trip for doubles; an unset optional is "").
 std::string field_value_text(const FieldRef& field);

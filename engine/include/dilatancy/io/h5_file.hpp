@@ -2,7 +2,9 @@
 /// RAII over the HDF5 C API (STYLE P7): every hid_t is owned by exactly one Handle, so no
 /// early return or exception can leak one. Only what the tools need: groups, fixed-size
 /// datasets of doubles/integers with `unit` and `description` attributes, and scalar or
-/// string attributes. Errors become IoError naming the file and the object.
+/// string attributes. Errors name the file and the object: IoError when writing fails,
+/// ConfigError when an input file is not what its reader expects (missing, of the wrong type,
+/// damaged), so that a bad input file is bad input (exit 2) like a bad flag.
 #include <cstdint>
 #include <filesystem>
 #include <span>
@@ -130,9 +132,15 @@ class H5Group {
   void attributes(const core::FieldList& fields) const;
 
   [[nodiscard]] const std::string& name() const noexcept { return name_; }
+  /// The full path of a member, "/parameters/contact" for "contact" in /parameters.
+  [[nodiscard]] std::string path_of(std::string_view object) const;
 
  private:
   [[noreturn]] void fail(std::string_view what, std::string_view object) const;
+  /// ConfigError naming the file and the dataset unless it holds integers or floats.
+  void require_numeric_dataset(std::string_view name) const;
+  /// ConfigError: a dataset of an input file that HDF5 cannot read back.
+  [[noreturn]] void refuse_unreadable(std::string_view name) const;
   Handle group_;
   std::string name_;
   std::filesystem::path file_;
