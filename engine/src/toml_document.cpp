@@ -11,7 +11,7 @@
 namespace dilatancy::io {
 
 namespace {
-std::string one_line(std::string text);
+std::string one_line(const std::string& text);
 }  // namespace
 
 struct TomlDocument::Impl {
@@ -42,11 +42,20 @@ TomlDocument& TomlDocument::operator=(TomlDocument&&) noexcept = default;
 
 namespace {
 
-/// Line breaks become spaces: every error is one line (the exit-2 contract of tool_main.hpp).
-std::string one_line(std::string text) {
-  for (char& c : text)
-    if (c == '\n' || c == '\r') c = ' ';
-  return text;
+/// A line break, with the blanks around it, becomes one space: every error is one line (the
+/// exit-2 contract of tool_main.hpp), and toml++ prints a long array on indented lines.
+std::string one_line(const std::string& text) {
+  std::string out;
+  for (std::size_t i = 0; i < text.size();) {
+    if (text[i] != '\n' && text[i] != '\r') {
+      out.push_back(text[i++]);
+      continue;
+    }
+    while (!out.empty() && (out.back() == ' ' || out.back() == '\t')) out.pop_back();
+    while (i < text.size() && (text[i] == '\n' || text[i] == '\r' || text[i] == ' ' || text[i] == '\t')) ++i;
+    out.push_back(' ');
+  }
+  return out;
 }
 
 std::string type_name(const toml::node& n) {

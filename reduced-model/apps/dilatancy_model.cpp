@@ -225,6 +225,14 @@ Settings load_settings(const std::string& command, core::CommandLine& cl) {
   }
   cl.require_all_consumed(known);
   if (uses_grid) reduced::validate(s.grid);
+  // Each grid point is a dozen numbers in memory and in the file: 100000 x 100000 would ask for
+  // terabytes and end in bad_alloc or the OOM killer, not in a message.
+  constexpr std::int64_t kMaxPhasePoints = 4'000'000;
+  if (command == "phase" && s.grid.n_U * s.grid.n_gamma > kMaxPhasePoints)
+    throw core::ConfigError("grid.n_U x grid.n_gamma = " + std::to_string(s.grid.n_U) + " x " +
+                            std::to_string(s.grid.n_gamma) + " = " +
+                            std::to_string(s.grid.n_U * s.grid.n_gamma) +
+                            " points: expected at most 4000000 (e.g. 2000 x 2000)");
   return s;
 }
 
