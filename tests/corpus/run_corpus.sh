@@ -10,7 +10,8 @@
 #     contains the case's expected fragment (which names the file/key/dataset, the value and
 #     what is allowed);
 #   - the case's checks hold: absent:PATH (no output claiming to be complete was left) and
-#     same:PATH (a refused input is left byte for byte as it was).
+#     same:PATH (a refused input is left byte for byte as it was); and no writer's temporary
+#     (*.flush, *.reducing, *.tmp) is left anywhere under the work folder.
 # Two positive checks follow the corpus: a scene of 1000 explicit grains runs (its /parameters
 # text is past HDF5's 64 KiB attribute limit), and a collected table whose schema attribute is
 # a variable-length string (as h5py writes it) is read.
@@ -52,6 +53,7 @@ fixtures=$(date +%s%N)
 
 # --- the corpus ----------------------------------------------------------------------------------
 passed=0 failed=0
+shopt -s globstar nullglob
 expand() {  # expand VAR TEXT: the placeholders of an expected fragment or a check list
   local s=$2
   s=${s//'$PREP'/$PREP}
@@ -65,7 +67,9 @@ fail_case() { failed=$((failed + 1)); echo "FAIL $1: $2"; }
 
 while IFS=$'\t' read -r id command expected checks; do
   [[ -z "$id" || "$id" == \#* ]] && continue
+  set -f  # the command's words are not file patterns ("--set grains.x=[1,a]")
   eval "args=($command)"
+  set +f
   # Process starts are most of the cost of a case: the bookkeeping below forks nothing.
   expand expected "$expected"
   expand checks "${checks:-}"
@@ -104,6 +108,13 @@ while IFS=$'\t' read -r id command expected checks; do
     esac
   done
   unset sums
+  # No writer's temporary survives a refusal (a resume's .flush copy, a reduction's .reducing).
+  leftovers=("$BAD"/**/*.flush "$BAD"/**/*.reducing "$BAD"/**/*.tmp "$OUT"/**/*.flush "$OUT"/**/*.tmp
+             "$FX"/**/*.flush "$FX"/**/*.reducing)
+  if [ "${#leftovers[@]}" -gt 0 ]; then
+    problem+="${problem:+; }left temporaries: ${leftovers[*]}"
+    rm -f "${leftovers[@]}"
+  fi
   if [ -z "$problem" ]; then passed=$((passed + 1))
   else fail_case "$id" "$problem; stderr: $(head -c 600 "$LOG/$id.err" | tr '\n' '|')"; fi
 done <"$here/cases.tsv"
