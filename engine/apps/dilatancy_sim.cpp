@@ -101,6 +101,7 @@ Options parse(const std::string& command, core::CommandLine& cl) {
   cl.require_all_consumed({"--json", "--resume", "--progress", "--quiet", "--set", "--out", "--force", "--help"});
   if (command == "run" && o.out.empty())
     throw core::ConfigError("run: --out RUN.h5 is required (the file the run writes)");
+  if (command == "run") core::require_output_file(o.out, "--out");
   return o;
 }
 

@@ -12,6 +12,17 @@ std::string flag_for_key(std::string_view key) {
   return flag;
 }
 
+void require_output_file(const std::filesystem::path& path, std::string_view flag) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw ConfigError(std::string(flag) + " " + path.string() +
+                      ": is a folder, expected the name of the file to write");
+  const std::filesystem::path folder = path.parent_path();
+  if (!folder.empty() && !std::filesystem::is_directory(folder, ec))
+    throw ConfigError(std::string(flag) + " " + path.string() + ": folder " + folder.string() +
+                      " does not exist");
+}
+
 std::string joined_command_line(int argc, const char* const* argv) {
   std::string line;
   for (int i = 0; i < argc; ++i) {

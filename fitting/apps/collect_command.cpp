@@ -51,6 +51,8 @@ CollectSettings load(core::CommandLine& cl) {
   s.dir = dirs.front();
   s.table = out ? fs::path(*out) : s.dir / "collected.h5";
   s.csv = csv ? fs::path(*csv) : s.dir / "collected.csv";
+  if (out) core::require_output_file(s.table, "--out");
+  if (csv) core::require_output_file(s.csv, "--csv");
   return s;
 }
 

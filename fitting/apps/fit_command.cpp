@@ -47,6 +47,7 @@ FitSettings load(core::CommandLine& cl) {
   s.table = files.front();
   s.out = out ? fs::path(*out) : s.table.parent_path() / "fit.h5";
   s.markdown = fs::path(s.out).replace_extension(".md");
+  if (out) core::require_output_file(s.out, "--out");
   fit::validate(s.options);
   return s;
 }

@@ -222,6 +222,7 @@ Settings load_settings(const std::string& command, core::CommandLine& cl) {
   if (auto out = cl.take_option("--out")) {
     if (out->empty()) throw core::ConfigError("--out = '': expected a file name");
     s.out = *out;
+    core::require_output_file(s.out, "--out");
   }
   cl.require_all_consumed(known);
   if (uses_grid) reduced::validate(s.grid);

@@ -2,6 +2,7 @@
 /// Command-line arguments of the form `--name value`, `--name=value` and `--switch`.
 /// Flags are consumed as the tool asks for them; whatever is left is an error naming it,
 /// with the nearest known flag as a suggestion.
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -36,6 +37,11 @@ class CommandLine {
   std::optional<std::string> find_option(std::string_view name);
   std::vector<Arg> args_;
 };
+
+/// Checks, before any work, that `path` (given with `flag`, e.g. "--out") can name an output
+/// file: ConfigError when it is a folder or its folder does not exist, so that a typo is
+/// refused at once rather than after a long run fails to move its result into place.
+void require_output_file(const std::filesystem::path& path, std::string_view flag);
 
 /// argv joined by spaces, for provenance.
 std::string joined_command_line(int argc, const char* const* argv);
