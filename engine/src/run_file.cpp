@@ -141,59 +141,50 @@ RunFile RunFile::open_for_resume(const std::filesystem::path& partial_path, cons
       if (armed) std::filesystem::remove(path, ignored);
     }
   } cleanup{staging};
-  try {
-    H5File file = H5File::open_read_write(staging);
-    {
-      const H5Group root = file.root();
-      // A kill between finish()'s marker and its rename: the run continues, so it is not done.
-      root.attribute("complete", std::int64_t{0});
+  H5File file = H5File::open_read_write(staging);
+  file.name_in_messages(partial_path);  // refusals name the file the user knows, not the copy
+  {
+    const H5Group root = file.root();
+    // A kill between finish()'s marker and its rename: the run continues, so it is not done.
+    root.attribute("complete", std::int64_t{0});
 
-      const H5Group observables = root.open_group("observables");
-      for (const auto& name : observables.member_names()) {
-        if (name == "profiles") continue;
-        const H5Group g = observables.open_group(name);
-        const std::string key = series_key(name);
-        const std::int64_t rows = lookup(keep, key);
-        truncate_time_dependent(g, rows, p);
-        run.series_index_.emplace(name, run.series_.size());
-        run.series_.push_back(Series{name, g.read_string_attribute("unit"),
-                                     g.read_string_attribute("description"), true, {}, {}, {}});
-        run.flushed_[key] = rows;
-      }
-      const H5Group particles = root.open_group("particles");
-      if (particles.has("grains")) {
-        const H5Group grains = particles.open_group("grains");
-        run.radius_ = grains.read_doubles("radius");
-        run.species_ = grains.read_bytes("species");
-        run.grains_on_disk_ = true;
-        const std::int64_t frames = lookup(keep, kGrains);
-        truncate_time_dependent(grains.open_group("position"), frames, p);
-        truncate_time_dependent(grains.open_group("velocity"), frames, p);
-        truncate_time_dependent(grains.open_group("box").open_group("edges"), frames, p);
-        run.flushed_[kGrains] = frames;
-      }
-      for (const auto& [key, rows] : keep)
-        if (rows > 0 && !run.flushed_.contains(key))
-          throw core::ConfigError(p + ": the checkpoint records " + std::to_string(rows) +
-                                  " rows of '" + key + "', which this run file does not have");
-
-      const H5Group provenance = root.open_group("provenance");
-      std::string resumes = provenance.has_attribute("resume_command_lines")
-                                ? provenance.read_string_attribute("resume_command_lines")
-                                : std::string();
-      resumes += std::string(command_line) + "\n";
-      provenance.attribute("resume_command_lines", std::string_view(resumes));
+    const H5Group observables = root.open_group("observables");
+    for (const auto& name : observables.member_names()) {
+      if (name == "profiles") continue;
+      const H5Group g = observables.open_group(name);
+      const std::string key = series_key(name);
+      const std::int64_t rows = lookup(keep, key);
+      truncate_time_dependent(g, rows, p);
+      run.series_index_.emplace(name, run.series_.size());
+      run.series_.push_back(Series{name, g.read_string_attribute("unit"),
+                                   g.read_string_attribute("description"), true, {}, {}, {}});
+      run.flushed_[key] = rows;
     }
-    file.close();
-  } catch (const core::ConfigError& e) {
-    // Name the file the user knows, not its staging copy.
-    std::string message = e.what();
-    const std::string copy = staging.string();
-    for (std::size_t at = message.find(copy); at != std::string::npos;
-         at = message.find(copy, at + p.size()))
-      message.replace(at, copy.size(), p);
-    throw core::ConfigError(message);
+    const H5Group particles = root.open_group("particles");
+    if (particles.has("grains")) {
+      const H5Group grains = particles.open_group("grains");
+      run.radius_ = grains.read_doubles("radius");
+      run.species_ = grains.read_bytes("species");
+      run.grains_on_disk_ = true;
+      const std::int64_t frames = lookup(keep, kGrains);
+      truncate_time_dependent(grains.open_group("position"), frames, p);
+      truncate_time_dependent(grains.open_group("velocity"), frames, p);
+      truncate_time_dependent(grains.open_group("box").open_group("edges"), frames, p);
+      run.flushed_[kGrains] = frames;
+    }
+    for (const auto& [key, rows] : keep)
+      if (rows > 0 && !run.flushed_.contains(key))
+        throw core::ConfigError(p + ": the checkpoint records " + std::to_string(rows) +
+                                " rows of '" + key + "', which this run file does not have");
+
+    const H5Group provenance = root.open_group("provenance");
+    std::string resumes = provenance.has_attribute("resume_command_lines")
+                              ? provenance.read_string_attribute("resume_command_lines")
+                              : std::string();
+    resumes += std::string(command_line) + "\n";
+    provenance.attribute("resume_command_lines", std::string_view(resumes));
   }
+  file.close();
   sync_to_disk(staging);
   std::filesystem::rename(staging, partial_path, ec);
   if (ec) throw core::IoError(p + ": cannot move the resumed file into place: " + ec.message());

@@ -58,6 +58,9 @@ class H5File {
 
   [[nodiscard]] H5Group root() const;
   [[nodiscard]] const std::filesystem::path& path() const noexcept { return path_; }
+  /// The file name that errors about this file's objects show (and path() returns), e.g. the
+  /// run file a staging copy is made from.
+  void name_in_messages(std::filesystem::path shown) { path_ = std::move(shown); }
   /// Flushes and closes; errors surface here rather than in a destructor.
   void close();
 
