@@ -37,6 +37,14 @@ copy "$fx/table.h5" table_vlen_foreign.h5 && "$edit" table_vlen_foreign.h5 attr-
 copy "$fx/table.h5" table_no_uc.h5 && "$edit" table_no_uc.h5 delete /uc
 copy "$fx/table.h5" table_U_nan.h5 && "$edit" table_U_nan.h5 set-double /points/U 4 nan
 copy "$fx/table.h5" table_gamma_negative.h5 && "$edit" table_gamma_negative.h5 set-double /points/gamma 0 -5
+# A table of no rows: every column emptied (numbers, then the text columns).
+copy "$fx/table.h5" table_empty.h5
+for column in U gamma seed mean_delta mean_delta_error n_effective f_mean f_mean_error F x phi \
+              rest_height sigma g P P0 N Lx f_peak f_max layer_thickness transient_end \
+              steady_duration warning_count; do
+  "$edit" table_empty.h5 doubles "/points/$column" ""
+done
+for column in law file reduction_options; do "$edit" table_empty.h5 strings "/points/$column" ""; done
 # Not malformed: h5py writes its string attributes variable-length; a reader must take them.
 copy "$fx/table.h5" table_vlen_schema.h5 && "$edit" table_vlen_schema.h5 attr-vlen / schema dilatancy.collected/1
 
