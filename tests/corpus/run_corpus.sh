@@ -38,7 +38,7 @@ PREP=$(ls "$FX/prepared")
 "$SIM" run "$FX/scene.toml" --set run.duration=1000 --set prepare.cache_dir="$FX/prepared" \
   --out "$FX/killed.h5" --quiet >"$LOG/fx_killed.out" 2>"$LOG/fx_killed.err" &
 killed=$!
-for _ in $(seq 100); do [ -e "$FX/killed.h5.partial" ] && break; sleep 0.05; done
+for _ in $(seq 600); do [ -e "$FX/killed.h5.partial" ] && break; sleep 0.05; done  # up to 30 s (sanitizers)
 sleep 0.3
 kill -TERM "$killed"
 wait "$killed"
