@@ -51,6 +51,16 @@ void truncate_time_dependent(const H5Group& g, std::int64_t rows, const std::str
   }
 }
 
+/// ConfigError unless `root` is a run file's root: its schema names the value found.
+void require_run_schema(const H5Group& root, const std::string& file) {
+  const std::string schema =
+      root.has_attribute("schema") ? root.read_string_attribute("schema") : std::string();
+  if (schema != kRunSchema)
+    throw core::ConfigError(file + ": not a dilatancy run file (expected schema " +
+                            std::string(kRunSchema) + ", found " +
+                            (schema.empty() ? std::string("no schema attribute") : schema) + ")");
+}
+
 std::int64_t lookup(const RunFile::Lengths& keep, const std::string& key) {
   const auto it = keep.find(key);
   return it == keep.end() ? 0 : it->second;
@@ -118,14 +128,23 @@ RunFile RunFile::open_for_resume(const std::filesystem::path& partial_path, cons
   std::filesystem::remove(staging, ec);  // a flush that was killed before its rename
   if (!std::filesystem::is_regular_file(partial_path, ec))
     throw core::ConfigError(p + ": no such file (nothing to resume)");
+  // The partial itself is checked first, so that a refusal names it (not the staging copy).
+  require_run_schema(H5File::open_read(partial_path).root(), p);
   std::filesystem::copy_file(partial_path, staging, ec);
   if (ec) throw core::IoError(staging.string() + ": cannot stage the resume: " + ec.message());
+  // A refused resume leaves no staging copy behind.
+  struct RemoveOnFailure {
+    const std::filesystem::path& path;
+    bool armed = true;
+    ~RemoveOnFailure() {
+      std::error_code ignored;
+      if (armed) std::filesystem::remove(path, ignored);
+    }
+  } cleanup{staging};
   H5File file = H5File::open_read_write(staging);
+  file.name_in_messages(partial_path);  // refusals name the file the user knows, not the copy
   {
     const H5Group root = file.root();
-    if (!root.has_attribute("schema") || root.read_string_attribute("schema") != kRunSchema)
-      throw core::ConfigError(p + ": not a dilatancy run file (expected schema " +
-                              std::string(kRunSchema) + ")");
     // A kill between finish()'s marker and its rename: the run continues, so it is not done.
     root.attribute("complete", std::int64_t{0});
 
@@ -169,6 +188,7 @@ RunFile RunFile::open_for_resume(const std::filesystem::path& partial_path, cons
   sync_to_disk(staging);
   std::filesystem::rename(staging, partial_path, ec);
   if (ec) throw core::IoError(p + ": cannot move the resumed file into place: " + ec.message());
+  cleanup.armed = false;
   return run;
 }
 
@@ -453,9 +473,7 @@ H5File open_run_for_reading(const std::filesystem::path& path, bool allow_incomp
   H5File file = H5File::open_read(path);
   {
     const H5Group root = file.root();
-    if (!root.has_attribute("schema") || root.read_string_attribute("schema") != kRunSchema)
-      throw core::ConfigError(path.string() + ": not a dilatancy run file (expected schema " +
-                              std::string(kRunSchema) + ")");
+    require_run_schema(root, path.string());
     if (!allow_incomplete &&
         (!root.has_attribute("complete") || root.read_int64_attribute("complete") != 1))
       throw core::ConfigError(path.string() +
