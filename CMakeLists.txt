@@ -12,6 +12,8 @@ endif()
 option(DILATANCY_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
 option(DILATANCY_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(DILATANCY_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(DILATANCY_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang only)" OFF)
+option(DILATANCY_TSAN "Build with ThreadSanitizer (the threaded tests, preset tsan)" OFF)
 
 # Warnings and sanitizers apply to every target of this project through one interface target.
 add_library(dilatancy_warnings INTERFACE)
@@ -21,6 +23,18 @@ if(DILATANCY_SANITIZE)
   target_compile_options(dilatancy_warnings INTERFACE -fsanitize=address,undefined
     -fno-sanitize-recover=all -fno-omit-frame-pointer)
   target_link_options(dilatancy_warnings INTERFACE -fsanitize=address,undefined)
+endif()
+if(DILATANCY_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "DILATANCY_FUZZ needs clang (libFuzzer): use the fuzz preset")
+  endif()
+  # Coverage feedback for libFuzzer in every library; only the harnesses link its main.
+  target_compile_options(dilatancy_warnings INTERFACE -fsanitize=fuzzer-no-link)
+  target_link_options(dilatancy_warnings INTERFACE -fsanitize=fuzzer-no-link)
+endif()
+if(DILATANCY_TSAN)
+  target_compile_options(dilatancy_warnings INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
+  target_link_options(dilatancy_warnings INTERFACE -fsanitize=thread)
 endif()
 # sqrt must not set errno in the hot loops, or it cannot be inlined/vectorised.
 target_compile_options(dilatancy_warnings INTERFACE -fno-math-errno)

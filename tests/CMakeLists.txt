@@ -116,3 +116,7 @@ add_test(NAME cli.fitcmd_end_to_end
           $<TARGET_FILE:dilatancy-model> $<TARGET_FILE:make_synthetic_table>
           ${CMAKE_CURRENT_BINARY_DIR}/fitcmd_cli_work)
 set_tests_properties(cli.fitcmd_end_to_end PROPERTIES LABELS unit TIMEOUT 120)
+
+# Fuzz harnesses (tests/fuzz): replayed on their seeds and regression inputs in every build;
+# the libFuzzer binaries only with DILATANCY_FUZZ (preset fuzz, scripts/fuzz).
+add_subdirectory(fuzz)
