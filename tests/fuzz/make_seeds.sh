@@ -52,14 +52,14 @@ wait "$pid" 2>/dev/null || true
 
 
 cp run_reduced.h5 "$seeds/run_file/run_reduced.h5"
-cp long.h5.partial "$seeds/run_file/killed.h5.partial"
+cp long.h5.partial "$seeds/run_file/killed_partial.h5"  # not *.partial: .gitignore
 cp long.h5.checkpoint "$seeds/checkpoint/killed.h5.checkpoint"
 cp prepared/*.h5 "$seeds/prepared_state/"
 cp synthetic.h5 "$seeds/collected_table/synthetic.h5"
 cp sweep/collected.h5 "$seeds/collected_table/collected.h5"
 cp fit.h5 "$seeds/fit_file/fit.h5"
 # The same contents in HDF5's most compact layout (a third of the size: faster mutations).
-for f in run_file/run_reduced.h5 run_file/killed.h5.partial fit_file/fit.h5 \
+for f in run_file/run_reduced.h5 run_file/killed_partial.h5 fit_file/fit.h5 \
          collected_table/collected.h5 checkpoint/killed.h5.checkpoint; do
   /usr/bin/python3 "$(dirname "$seeds")/compact_h5.py" "$seeds/$f" "$seeds/${f%%.*}_compact.${f#*.}"
 done
