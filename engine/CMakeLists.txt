@@ -22,15 +22,7 @@ target_include_directories(dilatancy_core PUBLIC
 target_include_directories(dilatancy_core SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 target_link_libraries(dilatancy_core
   PUBLIC dilatancy_warnings
-  PRIVATE ${HDF5_C_LIBRARIES})
-if(DILATANCY_FUZZ)
-  # toml++ compiled into toml_document.cpp (its header-only mode), so the fuzzer sees coverage
-  # inside the TOML parser too, and the sanitizers check it; Debian's libtomlplusplus.so is not
-  # instrumented.
-  target_compile_definitions(dilatancy_core PRIVATE TOML_HEADER_ONLY=1)
-else()
-  target_link_libraries(dilatancy_core PRIVATE tomlplusplus::tomlplusplus)
-endif()
+  PRIVATE tomlplusplus::tomlplusplus ${HDF5_C_LIBRARIES})
 
 # The engine library (namespace dilatancy::engine): every .cpp under src/engine/.
 file(GLOB_RECURSE engine_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/engine/*.cpp)
