@@ -159,7 +159,13 @@ std::optional<PreparedState> load_prepared(const std::filesystem::path& file, co
   p.rest_height = root.read_double_attribute("rest_height");
   p.prepare_time = root.read_double_attribute("prepare_time");
   p.compress_time = root.read_double_attribute("compress_time");
-  p.steps = static_cast<std::int64_t>(root.read_double_attribute("steps"));
+  // Stored as a double (save_prepared); converting one outside int64's range is undefined
+  // behaviour, so a damaged file is refused first (found by tests/fuzz, prepared_state).
+  const double steps = root.read_double_attribute("steps");
+  if (!(steps >= 0.0 && steps <= 0x1p53 && std::floor(steps) == steps))
+    throw core::ConfigError(file.string() + ": attribute 'steps' = " + core::format_double(steps) +
+                            ": expected an integer in [0, 2^53] (a damaged prepared state?)");
+  p.steps = static_cast<std::int64_t>(steps);
   p.reused = true;
   p.file = file;
   return p;
