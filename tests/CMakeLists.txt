@@ -141,3 +141,6 @@ add_test(NAME cli.corpus
           $<TARGET_FILE:dilatancy-fit> $<TARGET_FILE:dilatancy-model> $<TARGET_FILE:h5_edit>
           $<TARGET_FILE:make_synthetic_table> ${CMAKE_CURRENT_BINARY_DIR}/corpus_work)
 set_tests_properties(cli.corpus PROPERTIES LABELS unit TIMEOUT 300)
+# Fuzz harnesses (tests/fuzz): replayed on their seeds and regression inputs in every build;
+# the libFuzzer binaries only with DILATANCY_FUZZ (preset fuzz, scripts/fuzz).
+add_subdirectory(fuzz)
