@@ -116,3 +116,15 @@ add_test(NAME cli.fitcmd_end_to_end
           $<TARGET_FILE:dilatancy-model> $<TARGET_FILE:make_synthetic_table>
           ${CMAKE_CURRENT_BINARY_DIR}/fitcmd_cli_work)
 set_tests_properties(cli.fitcmd_end_to_end PROPERTIES LABELS unit TIMEOUT 120)
+
+# Crash safety (issue 8, docs/reliability.md): SIGKILL at random moments and resume, for a run
+# (20 kills) and a sweep with its children (10 kills), bitwise equal to uninterrupted (~45 s);
+# the slow version kills 50 and 25 times.
+add_test(NAME cli.kill_resume
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/kill_resume_test.sh $<TARGET_FILE:dilatancy-sim>
+          $<TARGET_FILE:dilatancy-fit> ${CMAKE_CURRENT_BINARY_DIR}/kill_resume_work 20 10)
+set_tests_properties(cli.kill_resume PROPERTIES LABELS unit TIMEOUT 300)
+add_test(NAME cli.kill_resume_slow
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/kill_resume_test.sh $<TARGET_FILE:dilatancy-sim>
+          $<TARGET_FILE:dilatancy-fit> ${CMAKE_CURRENT_BINARY_DIR}/kill_resume_slow_work 50 25)
+set_tests_properties(cli.kill_resume_slow PROPERTIES LABELS slow TIMEOUT 900)
