@@ -8,8 +8,12 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
+#include <filesystem>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,6 +26,8 @@
 #include "dilatancy/dynamics/damping_study.hpp"
 #include "dilatancy/dynamics/run.hpp"
 #include "dilatancy/dynamics/stability.hpp"
+#include "dilatancy/io/run_file.hpp"
+#include "dilatancy/sweep/file_lock.hpp"
 #include "dilatancy/sweep/sweep_command.hpp"
 #include "precision_command.hpp"
 
@@ -104,11 +110,59 @@ Options parse(const std::string& command, core::CommandLine& cl) {
   return o;
 }
 
+/// The one writer of RUN.h5 and its .partial and .checkpoint: the lock RUN.h5.lock, taken
+/// before any computing. Refuses (ConfigError, exit 2) a second process, naming the first, and
+/// (IoError) a folder that cannot be written — the lock file is the run's first write.
+/// Removes its file when the run ends, however it ends short of a kill.
+class RunOutputLock {
+ public:
+  explicit RunOutputLock(const std::filesystem::path& out) : file_(out.string() + ".lock") {
+    const std::filesystem::path folder = out.has_parent_path() ? out.parent_path() : ".";
+    std::error_code ec;
+    if (!std::filesystem::is_directory(folder, ec))
+      throw core::IoError(out.string() + ": folder " + folder.string() + " does not exist");
+    if (::access(folder.c_str(), W_OK) != 0)
+      throw core::IoError(out.string() + ": cannot write in folder " + folder.string() + ": " +
+                          std::strerror(errno) + "; nothing was computed");
+    lock_ = sweep::FileLock::try_acquire(file_);
+    if (!lock_) {
+      const long pid = sweep::FileLock::recorded_holder(file_);
+      const std::string who = pid > 0 ? "process " + std::to_string(pid) : std::string("another process");
+      throw core::ConfigError(out.string() + " is being written by " + who +
+                              "; wait for it to end or stop it (SIGTERM writes a checkpoint), then "
+                              "run again with --resume (lock " + file_.string() + ")");
+    }
+    lock_->record_holder();
+  }
+  RunOutputLock(const RunOutputLock&) = delete;
+  RunOutputLock& operator=(const RunOutputLock&) = delete;
+  ~RunOutputLock() {
+    if (lock_) lock_->remove_file();
+  }
+
+ private:
+  std::filesystem::path file_;
+  std::optional<sweep::FileLock> lock_;
+};
+
+/// True when `out` is a complete run file (complete = 1), the one proof a run is done.
+bool is_complete_run(const std::filesystem::path& out) {
+  try {
+    (void)io::open_run_for_reading(out);
+    return true;
+  } catch (const core::ConfigError&) {
+    return false;
+  }
+}
+
 int run(const Options& o, const std::string& command_line) {
   scene::SceneConfig scene = scene::load_scene(o.scene_file, o.overrides);
+  const RunOutputLock lock(o.out);
   std::error_code ec;
-  if (o.resume && std::filesystem::exists(o.out, ec) &&
-      !std::filesystem::exists(o.out.string() + ".checkpoint", ec)) {
+  if (o.resume && std::filesystem::exists(o.out, ec) && is_complete_run(o.out)) {
+    // A kill after the finished file's rename and before the checkpoint's removal leaves both;
+    // the complete file has the last word (as for a sweep's points).
+    std::filesystem::remove(o.out.string() + ".checkpoint", ec);
     std::cout << o.out.string() << " is complete: nothing to resume\n";
     return core::kOk;
   }
@@ -121,7 +175,17 @@ int run(const Options& o, const std::string& command_line) {
   options.command_line = command_line;
   if (!o.json) std::cout << "# dilatancy-sim " << core::build_info::version << ": resolved scene\n"
                          << dynamics::describe_scene(scene) << std::flush;
-  const dynamics::RunSummary s = dynamics::run_scene(scene, options);
+  const dynamics::RunSummary s = [&] {
+    try {
+      return dynamics::run_scene(scene, options);
+    } catch (const core::IoError& e) {
+      // A full disk or a vanished folder: say what is left to continue from.
+      const std::filesystem::path checkpoint = o.out.string() + ".checkpoint";
+      if (!std::filesystem::exists(checkpoint, ec)) throw;
+      throw core::IoError(std::string(e.what()) + "; the last checkpoint " + checkpoint.string() +
+                          " is intact: make room (or move the folder) and run again with --resume");
+    }
+  }();
   if (o.json) {
     core::JsonWriter j;
     j.begin_object().field("file", s.file.string()).field("complete", !s.interrupted);

@@ -3,7 +3,9 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <span>
 
 #include "dilatancy/core/error.hpp"
@@ -42,7 +44,7 @@ void require_key(const std::filesystem::path& path, std::string_view key) {
 void sync_to_disk(const std::filesystem::path& path) {
   const Descriptor fd(path);
   if (fd.get() < 0 || ::fsync(fd.get()) != 0)
-    throw core::IoError(path.string() + ": cannot sync to disk");
+    throw core::IoError(path.string() + ": cannot sync to disk: " + std::strerror(errno));
 }
 
 void write_checkpoint(const std::filesystem::path& path, const Checkpoint& c) {
@@ -60,6 +62,16 @@ void write_checkpoint(const std::filesystem::path& path, const Checkpoint& c) {
                                    "; refusing to checkpoint a non-finite state");
   }
   const std::filesystem::path tmp = path.string() + ".tmp";
+  // A failed write (a full disk) removes NAME.tmp, freeing its space; NAME, the previous
+  // checkpoint, is not touched until the rename.
+  struct RemoveUnlessRenamed {
+    const std::filesystem::path& file;
+    bool renamed = false;
+    ~RemoveUnlessRenamed() {
+      std::error_code ec;
+      if (!renamed) std::filesystem::remove(file, ec);
+    }
+  } cleanup{tmp};
   {
     H5File file = H5File::create(tmp);
     {
@@ -86,6 +98,7 @@ void write_checkpoint(const std::filesystem::path& path, const Checkpoint& c) {
   if (ec)
     throw core::IoError(path.string() + ": cannot move the new checkpoint into place: " +
                         ec.message());
+  cleanup.renamed = true;
   // The rename itself lives in the folder: sync it too, or a power cut may undo it.
   sync_to_disk(path.has_parent_path() ? path.parent_path() : std::filesystem::path("."));
 }

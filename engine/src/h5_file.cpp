@@ -14,8 +14,12 @@ namespace dilatancy::io {
 namespace {
 
 /// HDF5 prints its own error stack to stderr by default; we report errors ourselves.
+/// And no library shutdown at exit: a file whose close failed (a full disk) stays half-open
+/// inside HDF5 1.10, and closing it again at exit crashed the process (SIGSEGV in
+/// H5F__close_cb) after its one-line message. Every file is closed by its owner before exit.
 void silence_hdf5_once() {
   static const bool done = [] {
+    H5dont_atexit();  // must come before any other HDF5 call
     H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
     return true;
   }();
@@ -23,6 +27,29 @@ void silence_hdf5_once() {
 }
 
 Handle owned(hid_t id, Handle::Closer close) { return Handle(id, close); }
+
+/// The operating system's reason for the HDF5 failure just reported, e.g. "No space left on
+/// device", from the error stack (the file driver records errno's text there), or "".
+std::string system_reason() {
+  std::string reason;
+  const auto visit = [](unsigned, const H5E_error2_t* e, void* out) -> herr_t {
+    constexpr std::string_view marker = "error message = '";
+    const std::string_view text = e->desc != nullptr ? e->desc : "";
+    const auto at = text.find(marker);
+    if (at == std::string_view::npos) return 0;
+    const auto from = at + marker.size();
+    *static_cast<std::string*>(out) = std::string(text.substr(from, text.find('\'', from) - from));
+    return 1;  // found: stop walking
+  };
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_DOWNWARD, visit, &reason);
+  return reason;
+}
+
+/// ": REASON" for a message, or `fallback` when HDF5 recorded no reason of the system's.
+std::string with_reason(std::string_view fallback) {
+  const std::string reason = system_reason();
+  return reason.empty() ? std::string(fallback) : ": " + reason;
+}
 
 /// A 1-D numeric attribute (replacing one of the same name); an empty list is a null
 /// dataspace, which HDF5 allows where a zero-length simple one is refused.
@@ -53,10 +80,17 @@ Handle::~Handle() {
   if (valid() && close_ != nullptr) close_(id_);
 }
 
+bool Handle::close() noexcept {
+  if (!valid()) return true;
+  const bool closed = close_ == nullptr || close_(id_) >= 0;
+  id_ = -1;
+  return closed;
+}
+
 H5File H5File::create(const std::filesystem::path& path) {
   silence_hdf5_once();
   const hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
-  if (id < 0) throw core::IoError(path.string() + ": cannot create HDF5 file");
+  if (id < 0) throw core::IoError(path.string() + ": cannot create HDF5 file" + with_reason(""));
   return H5File(path, owned(id, H5Fclose));
 }
 
@@ -93,14 +127,20 @@ H5Group H5File::root() const {
 
 void H5File::close() {
   if (!file_.valid()) return;
-  const bool flushed = H5Fflush(file_.get(), H5F_SCOPE_GLOBAL) >= 0;
-  file_ = Handle();
-  if (!flushed) throw core::IoError(path_.string() + ": writing the HDF5 file failed (disk full?)");
+  bool written = H5Fflush(file_.get(), H5F_SCOPE_GLOBAL) >= 0;
+  std::string reason = written ? std::string() : with_reason(" (disk full?)");
+  if (!file_.close() && written) {
+    written = false;
+    reason = with_reason(" (disk full?)");
+  }
+  if (!written) throw core::IoError(path_.string() + ": writing the HDF5 file failed" + reason);
 }
 
-void H5Group::fail(std::string_view what, std::string_view object) const {
+void H5Group::fail(std::string_view what, std::string_view object, std::string reason) const {
+  if (reason.empty()) reason = system_reason();
   throw core::IoError(file_.string() + ": " + std::string(what) + " '" + name_ +
-                      (name_ == "/" ? "" : "/") + std::string(object) + "'");
+                      (name_ == "/" ? "" : "/") + std::string(object) + "'" +
+                      (reason.empty() ? "" : ": " + reason));
 }
 
 H5Group H5Group::create_group(std::string_view name) const {
@@ -128,7 +168,7 @@ namespace {
 template <class T>
 void write_dataset(hid_t group, const std::string& name, std::span<const T> values,
                    hid_t mem_type, hid_t file_type, std::vector<std::uint64_t> dims,
-                   bool& ok) {
+                   bool& ok, std::string& reason) {
   if (dims.empty()) dims = {values.size()};
   std::vector<hsize_t> shape(dims.begin(), dims.end());
   Handle space(H5Screate_simple(static_cast<int>(shape.size()), shape.data(), nullptr),
@@ -144,7 +184,9 @@ void write_dataset(hid_t group, const std::string& name, std::span<const T> valu
                         H5P_DEFAULT),
              H5Dclose);
   ok = set.valid() &&
-       H5Dwrite(set.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) >= 0;
+       H5Dwrite(set.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) >= 0 &&
+       set.close();
+  if (!ok) reason = system_reason();  // before another call clears HDF5's error stack
 }
 
 void string_attribute(hid_t object, const std::string& name, std::string_view value, bool& ok) {
@@ -184,18 +226,20 @@ void H5Group::write(std::string_view name, std::span<const double> values,
                     const DatasetInfo& info, std::vector<std::uint64_t> dims) const {
   const std::string n(name);
   bool ok = false;
-  write_dataset(group_.get(), n, values, H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, std::move(dims), ok);
+  std::string reason;
+  write_dataset(group_.get(), n, values, H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, std::move(dims), ok, reason);
   if (ok) describe_dataset(group_.get(), n, info, ok);
-  if (!ok) fail("cannot write dataset (disk full?)", name);
+  if (!ok) fail("cannot write dataset", name, reason);
 }
 
 void H5Group::write(std::string_view name, std::span<const std::uint8_t> values,
                     const DatasetInfo& info, std::vector<std::uint64_t> dims) const {
   const std::string n(name);
   bool ok = false;
-  write_dataset(group_.get(), n, values, H5T_NATIVE_UINT8, H5T_STD_U8LE, std::move(dims), ok);
+  std::string reason;
+  write_dataset(group_.get(), n, values, H5T_NATIVE_UINT8, H5T_STD_U8LE, std::move(dims), ok, reason);
   if (ok) describe_dataset(group_.get(), n, info, ok);
-  if (!ok) fail("cannot write dataset (disk full?)", name);
+  if (!ok) fail("cannot write dataset", name, reason);
 }
 
 std::vector<std::uint64_t> H5Group::dims(std::string_view name) const {
@@ -302,9 +346,10 @@ void H5Group::write(std::string_view name, std::span<const std::int64_t> values,
                     const DatasetInfo& info, std::vector<std::uint64_t> dims) const {
   const std::string n(name);
   bool ok = false;
-  write_dataset(group_.get(), n, values, H5T_NATIVE_INT64, H5T_STD_I64LE, std::move(dims), ok);
+  std::string reason;
+  write_dataset(group_.get(), n, values, H5T_NATIVE_INT64, H5T_STD_I64LE, std::move(dims), ok, reason);
   if (ok) describe_dataset(group_.get(), n, info, ok);
-  if (!ok) fail("cannot write dataset (disk full?)", name);
+  if (!ok) fail("cannot write dataset", name, reason);
 }
 
 namespace {
@@ -325,7 +370,7 @@ std::uint64_t element_count(const std::vector<std::uint64_t>& shape) {
 
 /// Extends an extendible dataset by values.size() / row elements and writes them at the end.
 bool append_to(hid_t group, const std::string& name, const void* data, std::size_t count,
-               hid_t mem_type, std::string& why) {
+               hid_t mem_type, std::string& why, std::string& reason) {
   Handle set(H5Dopen2(group, name.c_str(), H5P_DEFAULT), H5Dclose);
   if (!set.valid()) return why = "cannot open dataset", false;
   Handle space(H5Dget_space(set.get()), H5Sclose);
@@ -346,8 +391,9 @@ bool append_to(hid_t group, const std::string& name, const void* data, std::size
   Handle mem_space(H5Screate_simple(rank, block.data(), nullptr), H5Sclose);
   if (H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, block.data(),
                           nullptr) < 0 ||
-      H5Dwrite(set.get(), mem_type, mem_space.get(), file_space.get(), H5P_DEFAULT, data) < 0)
-    return why = "cannot append to dataset (disk full?)", false;
+      H5Dwrite(set.get(), mem_type, mem_space.get(), file_space.get(), H5P_DEFAULT, data) < 0 ||
+      !set.close())
+    return why = "cannot append to dataset", reason = system_reason(), false;
   return true;
 }
 
@@ -397,17 +443,17 @@ void H5Group::create_extendible(std::string_view name, ElementType type,
 }
 
 void H5Group::append_rows(std::string_view name, std::span<const double> values) const {
-  std::string why;
+  std::string why, reason;
   if (!append_to(group_.get(), std::string(name), values.data(), values.size(),
-                 H5T_NATIVE_DOUBLE, why))
-    fail(why, name);
+                 H5T_NATIVE_DOUBLE, why, reason))
+    fail(why, name, reason);
 }
 
 void H5Group::append_rows(std::string_view name, std::span<const std::int64_t> values) const {
-  std::string why;
+  std::string why, reason;
   if (!append_to(group_.get(), std::string(name), values.data(), values.size(),
-                 H5T_NATIVE_INT64, why))
-    fail(why, name);
+                 H5T_NATIVE_INT64, why, reason))
+    fail(why, name, reason);
 }
 
 void H5Group::resize_rows(std::string_view name, std::uint64_t rows) const {
@@ -420,7 +466,7 @@ void H5Group::resize_rows(std::string_view name, std::uint64_t rows) const {
   std::vector<hsize_t> shape(static_cast<std::size_t>(rank));
   H5Sget_simple_extent_dims(space.get(), shape.data(), nullptr);
   shape[0] = rows;
-  if (H5Dset_extent(set.get(), shape.data()) < 0) fail("cannot resize dataset", name);
+  if (H5Dset_extent(set.get(), shape.data()) < 0 || !set.close()) fail("cannot resize dataset", name);
 }
 
 std::vector<std::string> H5Group::filters(std::string_view name) const {
@@ -539,10 +585,11 @@ void H5Group::write_strings(std::string_view name, std::span<const std::string> 
   std::vector<const char*> text;
   for (const auto& v : values) text.push_back(v.c_str());
   bool ok = set.valid() && (count == 0 || H5Dwrite(set.get(), type.get(), H5S_ALL, H5S_ALL,
-                                                   H5P_DEFAULT, text.data()) >= 0);
-  set = Handle();
+                                                   H5P_DEFAULT, text.data()) >= 0) &&
+            set.close();
+  const std::string reason = ok ? std::string() : system_reason();
   if (ok) describe_dataset(group_.get(), n, info, ok);
-  if (!ok) fail("cannot write dataset (disk full?)", name);
+  if (!ok) fail("cannot write dataset", name, reason);
 }
 
 std::vector<std::string> H5Group::read_strings(std::string_view name) const {

@@ -1,7 +1,12 @@
 #include "dilatancy/io/run_file.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 
 #include "dilatancy/core/build_info.hpp"
@@ -51,6 +56,67 @@ void truncate_time_dependent(const H5Group& g, std::int64_t rows, const std::str
   }
 }
 
+/// Removes a file being written unless keep() is called: the error path of a write.
+class RemoveOnFailure {
+ public:
+  explicit RemoveOnFailure(std::filesystem::path file) : file_(std::move(file)) {}
+  RemoveOnFailure(const RemoveOnFailure&) = delete;
+  RemoveOnFailure& operator=(const RemoveOnFailure&) = delete;
+  ~RemoveOnFailure() {
+    std::error_code ec;
+    if (!kept_) std::filesystem::remove(file_, ec);
+  }
+  void keep() noexcept { kept_ = true; }
+
+ private:
+  std::filesystem::path file_;
+  bool kept_ = false;
+};
+
+/// Copies `from` over `to` with read() and write(), so that a full disk is reported as "No
+/// space left on device": std::filesystem::copy_file reports a short sendfile() as
+/// "Input/output error". IoError naming `to`, `what` and the system's reason.
+void copy_contents(const std::filesystem::path& from, const std::filesystem::path& to,
+                   std::string_view what) {
+  const auto failed = [&](const std::filesystem::path& file) {
+    return core::IoError(file.string() + ": " + std::string(what) + ": " + std::strerror(errno));
+  };
+  struct Descriptor {
+    int fd;
+    ~Descriptor() {
+      if (fd >= 0) ::close(fd);
+    }
+  };
+  const Descriptor in{::open(from.c_str(), O_RDONLY | O_CLOEXEC)};
+  if (in.fd < 0) throw failed(from);
+  Descriptor out{::open(to.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644)};
+  if (out.fd < 0) throw failed(to);
+  std::vector<char> buffer(1 << 20);
+  for (;;) {
+    const ssize_t got = ::read(in.fd, buffer.data(), buffer.size());
+    if (got == 0) break;
+    if (got < 0) {
+      if (errno == EINTR) continue;
+      throw failed(from);
+    }
+    for (ssize_t done = 0; done < got;) {
+      const ssize_t put = ::write(out.fd, buffer.data() + done, static_cast<std::size_t>(got - done));
+      if (put < 0) {
+        if (errno == EINTR) continue;
+        throw failed(to);
+      }
+      done += put;
+    }
+  }
+  const int fd = out.fd;
+  out.fd = -1;
+  if (::close(fd) != 0) throw failed(to);
+}
+
+std::filesystem::path folder_of(const std::filesystem::path& file) {
+  return file.has_parent_path() ? file.parent_path() : std::filesystem::path(".");
+}
+
 std::int64_t lookup(const RunFile::Lengths& keep, const std::string& key) {
   const auto it = keep.find(key);
   return it == keep.end() ? 0 : it->second;
@@ -72,6 +138,8 @@ RunFile RunFile::create(const std::filesystem::path& final_path, const RunHeader
   std::filesystem::remove(run.final_, ec);
   std::filesystem::remove(run.partial_, ec);
 
+  // A failed write (a full disk) leaves no half-written NAME.partial taking the space.
+  RemoveOnFailure cleanup(run.partial_);
   H5File file = H5File::create(run.partial_);
   {
     const H5Group root = file.root();
@@ -102,6 +170,7 @@ RunFile RunFile::create(const std::filesystem::path& final_path, const RunHeader
     (void)root.create_group("particles");
   }
   file.close();
+  cleanup.keep();
   return run;
 }
 
@@ -118,8 +187,8 @@ RunFile RunFile::open_for_resume(const std::filesystem::path& partial_path, cons
   std::filesystem::remove(staging, ec);  // a flush that was killed before its rename
   if (!std::filesystem::is_regular_file(partial_path, ec))
     throw core::ConfigError(p + ": no such file (nothing to resume)");
-  std::filesystem::copy_file(partial_path, staging, ec);
-  if (ec) throw core::IoError(staging.string() + ": cannot stage the resume: " + ec.message());
+  RemoveOnFailure cleanup(staging);  // NAME.partial stays as it was
+  copy_contents(partial_path, staging, "cannot stage the resume");
   H5File file = H5File::open_read_write(staging);
   {
     const H5Group root = file.root();
@@ -169,6 +238,7 @@ RunFile RunFile::open_for_resume(const std::filesystem::path& partial_path, cons
   sync_to_disk(staging);
   std::filesystem::rename(staging, partial_path, ec);
   if (ec) throw core::IoError(p + ": cannot move the resumed file into place: " + ec.message());
+  cleanup.keep();
   return run;
 }
 
@@ -362,9 +432,11 @@ void RunFile::flush() {
   // NAME.partial only when it is complete on disk: at any moment NAME.partial is either the
   // state of the previous flush (which the previous checkpoint describes) or of this one.
   const std::filesystem::path staging = partial_.string() + ".flush";
+  // A failed flush (a full disk) leaves NAME.partial and the checkpoint that describes it as
+  // they were, and frees the space the copy took.
+  RemoveOnFailure cleanup(staging);
   std::error_code ec;
-  std::filesystem::copy_file(partial_, staging, std::filesystem::copy_options::overwrite_existing, ec);
-  if (ec) throw core::IoError(staging.string() + ": cannot stage the flush: " + ec.message());
+  copy_contents(partial_, staging, "cannot stage the flush");
   H5File file = H5File::open_read_write(staging);
   {
     const H5Group root = file.root();
@@ -385,27 +457,27 @@ void RunFile::flush() {
     }
     for (const auto& [key, value] : summaries_) observables.attribute(key, value);
     summaries_.clear();
+    if (completing_) root.attribute("complete", std::int64_t{1});
   }
   file.close();
   sync_to_disk(staging);
   std::filesystem::rename(staging, partial_, ec);
   if (ec) throw core::IoError(partial_.string() + ": cannot move the flushed file into place: " + ec.message());
-  sync_to_disk(partial_.parent_path().empty() ? std::filesystem::path(".") : partial_.parent_path());
+  cleanup.keep();
+  sync_to_disk(folder_of(partial_));
 }
 
 void RunFile::finish() {
+  // The marker is written by the last flush, into its copy: NAME.partial is never modified in
+  // place (a kill between the two renames leaves a marked NAME.partial, which a resume unmarks).
+  completing_ = true;
   flush();
-  {
-    H5File file = H5File::open_read_write(partial_);
-    file.root().attribute("complete", std::int64_t{1});
-    file.close();
-  }
-  sync_to_disk(partial_);
   std::error_code ec;
   std::filesystem::rename(partial_, final_, ec);
   if (ec)
     throw core::IoError(final_.string() + ": cannot move the finished file into place: " +
                         ec.message());
+  sync_to_disk(folder_of(final_));
   finished_ = true;
 }
 

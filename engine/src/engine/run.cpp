@@ -259,6 +259,8 @@ class ShearRun {
             short_number(scene_.integrator.max_overlap) +
             (scene_.grains.x.empty() ? std::string(" (check piston.Y0)") : std::string(" (check grains.x, grains.y)")));
       energy0 = e0.total();
+      // A checkpoint of an earlier, abandoned run would describe another file than this one.
+      std::filesystem::remove(ckpt_file, ec);
       file.emplace(io::RunFile::create(options_.out, header));
     }
     // Built here, after a resume has restored (t, Y, Ẏ): that state is all the solver needs.

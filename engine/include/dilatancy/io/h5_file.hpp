@@ -28,6 +28,9 @@ class Handle {
   ~Handle();
   [[nodiscard]] hid get() const noexcept { return id_; }
   [[nodiscard]] bool valid() const noexcept { return id_ >= 0; }
+  /// Closes now and says whether HDF5 succeeded. Closing a dataset writes its cached chunks,
+  /// so on the write path this is where a full disk shows; a destructor would swallow it.
+  [[nodiscard]] bool close() noexcept;
 
  private:
   hid id_ = -1;
@@ -132,7 +135,10 @@ class H5Group {
   [[nodiscard]] const std::string& name() const noexcept { return name_; }
 
  private:
-  [[noreturn]] void fail(std::string_view what, std::string_view object) const;
+  /// IoError "FILE: WHAT 'GROUP/OBJECT': REASON"; `reason` (the system's, e.g. "No space left
+  /// on device") is taken from HDF5's error stack when not given.
+  [[noreturn]] void fail(std::string_view what, std::string_view object,
+                         std::string reason = {}) const;
   Handle group_;
   std::string name_;
   std::filesystem::path file_;

@@ -158,6 +158,7 @@ class RunFile {
   std::filesystem::path final_;
   std::filesystem::path partial_;
   bool finished_ = false;
+  bool completing_ = false;  // finish(): the last flush writes complete = 1
   std::vector<Series> series_;
   std::map<std::string, std::size_t, std::less<>> series_index_;
   // Snapshots: per-grain constants, then the frames since the last flush.

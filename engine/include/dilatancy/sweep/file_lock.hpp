@@ -9,6 +9,11 @@
 /// it, so looking at a sweep never disturbs one that runs. The descriptor is close-on-exec:
 /// only a child given an explicit duplicate inherits it. Over NFS the kernel maps these to
 /// POSIX byte-range locks (lockd / NFSv4), which is what cluster file systems support.
+///
+/// The same lock guards a run's output (`dilatancy-sim run`, RUN.h5.lock): its holder records
+/// its process id in the file, so the process refused can name it, and removes the file when
+/// done. A lock taken on a file that was removed meanwhile is dropped and taken again on the
+/// new file, so removing a lock file never lets two processes hold "the same" lock.
 #include <filesystem>
 #include <optional>
 
@@ -24,7 +29,7 @@ class FileLock {
   /// True when some open file holds the lock (false also when the file does not exist).
   [[nodiscard]] static bool is_held(const std::filesystem::path& file);
 
-  FileLock(FileLock&& other) noexcept : fd_(other.fd_) { other.fd_ = -1; }
+  FileLock(FileLock&& other) noexcept : fd_(other.fd_), file_(std::move(other.file_)) { other.fd_ = -1; }
   FileLock& operator=(FileLock&& other) noexcept;
   FileLock(const FileLock&) = delete;
   FileLock& operator=(const FileLock&) = delete;
@@ -33,9 +38,18 @@ class FileLock {
   /// The descriptor, to duplicate into a child that must keep the lock while it runs.
   [[nodiscard]] int descriptor() const noexcept { return fd_; }
 
+  /// Writes this process's id into the lock file (replacing its contents): OFD locks do not
+  /// report their holder. IoError when the write fails.
+  void record_holder() const;
+  /// The process id last recorded in `file` by record_holder(), or 0 when there is none.
+  [[nodiscard]] static long recorded_holder(const std::filesystem::path& file);
+  /// Removes the lock file while still holding the lock (then releases it).
+  void remove_file();
+
  private:
-  explicit FileLock(int fd) noexcept : fd_(fd) {}
+  FileLock(int fd, std::filesystem::path file) noexcept : fd_(fd), file_(std::move(file)) {}
   int fd_ = -1;
+  std::filesystem::path file_;
 };
 
 }  // namespace dilatancy::sweep
