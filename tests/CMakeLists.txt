@@ -128,3 +128,16 @@ add_test(NAME cli.kill_resume_slow
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/kill_resume_test.sh $<TARGET_FILE:dilatancy-sim>
           $<TARGET_FILE:dilatancy-fit> ${CMAKE_CURRENT_BINARY_DIR}/kill_resume_slow_work 50 25)
 set_tests_properties(cli.kill_resume_slow PROPERTIES LABELS slow TIMEOUT 900)
+
+# Disk full and read-only folders on tmpfs mounts (needs root and mount; skipped otherwise,
+# exit 77): clean exit 4, the last checkpoint intact and resumable bitwise (~50 s).
+add_test(NAME cli.disk_full
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/disk_full_test.sh $<TARGET_FILE:dilatancy-sim>
+          ${CMAKE_CURRENT_BINARY_DIR}/disk_full_work)
+set_tests_properties(cli.disk_full PROPERTIES LABELS unit TIMEOUT 300 SKIP_RETURN_CODE 77)
+
+# One writer per run output (RUN.h5.lock) and per sweep point; two sweeps on one folder (~20 s).
+add_test(NAME cli.locks
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/lock_test.sh $<TARGET_FILE:dilatancy-sim>
+          ${CMAKE_CURRENT_BINARY_DIR}/lock_work)
+set_tests_properties(cli.locks PROPERTIES LABELS unit TIMEOUT 300)
