@@ -141,3 +141,10 @@ add_test(NAME cli.locks
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/lock_test.sh $<TARGET_FILE:dilatancy-sim>
           ${CMAKE_CURRENT_BINARY_DIR}/lock_work)
 set_tests_properties(cli.locks PROPERTIES LABELS unit TIMEOUT 300)
+
+# The overlap guard mid-run: exit 3 at the first sample beyond integrator.max_overlap, naming
+# the grain, step and time; the last checkpoint and a finite .partial left (~2 s).
+add_test(NAME cli.overlap_guard
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/guard_test.sh $<TARGET_FILE:dilatancy-sim>
+          ${CMAKE_CURRENT_BINARY_DIR}/guard_work)
+set_tests_properties(cli.overlap_guard PROPERTIES LABELS unit TIMEOUT 120)
