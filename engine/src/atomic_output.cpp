@@ -1,6 +1,7 @@
 #include "dilatancy/io/atomic_output.hpp"
 
 #include "dilatancy/core/error.hpp"
+#include "dilatancy/io/checkpoint.hpp"  // sync_to_disk
 
 namespace dilatancy::io {
 
@@ -23,11 +24,15 @@ AtomicOutput::~AtomicOutput() {
 }
 
 void AtomicOutput::commit() {
+  // On the disk before it has its name, and the name on the disk after: a power cut then
+  // leaves no file under the final name that is not complete.
+  sync_to_disk(temporary_);
   std::error_code ec;
   std::filesystem::rename(temporary_, final_, ec);
   if (ec) throw core::IoError(final_.string() + ": cannot move the finished file into place: " +
                               ec.message());
   committed_ = true;
+  sync_to_disk(final_.has_parent_path() ? final_.parent_path() : std::filesystem::path("."));
 }
 
 }  // namespace dilatancy::io

@@ -22,6 +22,7 @@
 #include "dilatancy/io/run_file.hpp"
 #include "dilatancy/observe/energy.hpp"
 #include "dilatancy/observe/profiles.hpp"
+#include "dilatancy/sweep/file_lock.hpp"
 
 namespace dilatancy::dynamics {
 
@@ -46,6 +47,28 @@ AnyStepper make_stepper(const std::string& name) {
 std::filesystem::path checkpoint_path(const std::filesystem::path& out) {
   return std::filesystem::path(out.string() + ".checkpoint");
 }
+
+/// Runs that share a packing folder (several U of one scene started together, by hand) make
+/// each packing once: the second waits for the first's lock, then reuses its file. (Without
+/// it both made the packing, and the second failed writing it.) A folder that cannot be
+/// written, a read-only cache of packings, needs no lock: nobody makes packings there.
+class PreparationLock {
+ public:
+  explicit PreparationLock(const std::filesystem::path& packing) {
+    std::error_code ec;
+    std::filesystem::create_directories(packing.parent_path(), ec);
+    if (::access(packing.parent_path().c_str(), W_OK) == 0)
+      lock_.emplace(sweep::FileLock::acquire(packing.string() + ".lock"));
+  }
+  PreparationLock(const PreparationLock&) = delete;
+  PreparationLock& operator=(const PreparationLock&) = delete;
+  ~PreparationLock() {
+    if (lock_) lock_->remove_file();
+  }
+
+ private:
+  std::optional<sweep::FileLock> lock_;
+};
 
 /// Finite or a NumericalError naming the step, the grain and the quantity (SPEC §6).
 void require_finite(const state::Coords& q, const state::Coords& v, std::size_t n,
@@ -168,6 +191,7 @@ class ShearRun {
                                                : std::filesystem::path(scene_.prepare.cache_dir);
       const auto file = preparation_file(folder, key);
       const auto start = std::chrono::steady_clock::now();
+      const PreparationLock preparing(file);
       std::optional<PreparedState> prepared = load_prepared(file, key, geometry);
       if (!prepared) {
         prepared = run_preparation<Law, Stepper>(

@@ -1,7 +1,8 @@
 #pragma once
 /// An output file that appears under its final name only when it is complete: it is written
-/// as NAME.partial and renamed by commit(). If the writer throws or the process dies, no file
-/// under NAME looks complete (a stale NAME from an earlier run is removed first).
+/// as NAME.partial and renamed by commit() (fsynced before and after). If the writer throws
+/// or the process dies, no file under NAME looks complete (a stale NAME from an earlier run is
+/// removed first).
 #include <filesystem>
 
 namespace dilatancy::io {
