@@ -4,6 +4,7 @@
 #   2 and one line naming the process that writes it, and changes nothing: the first run ends
 #   bitwise equal to an uninterrupted one;
 # - a lock left by a SIGKILLed run does not block the resume (the kernel dropped it);
+# - runs sharing a packing folder make the packing once;
 # - a hand-made run of a point a sweep is running is refused the same way;
 # - two sweeps started together on one folder share the points: each point runs in exactly
 #   one of them, once, and every point ends done.
@@ -56,6 +57,22 @@ check "a SIGKILLed run leaves its lock file" grep -qx "$pid" two/run.h5.lock
 "$tool" "${args[@]}" --out two/run.h5 --resume >/dev/null 2>two.err
 check "... which does not block the resume" test $? -eq 0
 check "... which ends bitwise equal to the uninterrupted run" $py "$here/same_run.py" ref/run.h5 two/run.h5
+
+# Three runs of one scene at U = 4, 8, 14 started together in one folder share its packing:
+# one makes it, the others wait for its lock and reuse it.
+mkdir shared
+for U in 4 8 14; do
+  "$tool" run --quiet --json --set grains.N=60 --set box.Lx=6 --set run.duration=0.5 \
+    --set shear.U=$U --out shared/u$U.h5 >shared/u$U.json 2>shared/u$U.err &
+done
+wait
+check "three runs sharing a packing: all complete, one made it, two reused it" $py -c "
+import json
+r = [json.load(open(f'shared/u{U}.json')) for U in (4, 8, 14)]
+assert all(j['complete'] for j in r), r
+assert sorted(j['prepared_reused'] for j in r) == [False, True, True], [j['prepared_reused'] for j in r]
+"
+check "... and leave no lock file" bash -c '! compgen -G "shared/prepared/*.lock" >/dev/null && ! compgen -G "shared/*.lock" >/dev/null'
 
 # --- sweeps -----------------------------------------------------------------------------------
 cat >sweep.toml <<'EOF'
