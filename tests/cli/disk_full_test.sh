@@ -98,7 +98,7 @@ check "read-only folder: refused before anything is computed (nothing printed)" 
 mount_tmpfs later 16m
 "$tool" "${args[@]}" --out later/run.h5 >/dev/null 2>&1 &
 pid=$!
-sleep 1
+for _ in $(seq 600); do [ -e later/run.h5.checkpoint ] && break; sleep 0.05; done
 kill -TERM $pid
 wait $pid
 check "SIGTERM: exit 130" test $? -eq 130
