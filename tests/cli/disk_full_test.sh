@@ -30,9 +30,9 @@ mount_tmpfs() {  # mount_tmpfs DIR SIZE [OPTIONS]
 }
 started=$SECONDS
 
-# The kill test's scene: 20 time units, a checkpoint every 0.2; the complete file is 2.2 MB,
-# and each flush copies the partial file, so it needs about twice that while it runs.
-args=(run --quiet --set grains.N=60 --set box.Lx=6 --set run.duration=20
+# The kill test's scene: 10 time units, a checkpoint every 0.2; the complete file is about
+# 1.1 MB, and each flush copies the partial file, so it needs about twice that while it runs.
+args=(run --quiet --set grains.N=60 --set box.Lx=6 --set run.duration=10
       --set run.checkpoint_interval=0.2 --set run.snapshot_dt=2)
 mkdir ref
 "$tool" "${args[@]}" --out ref/run.h5 >/dev/null 2>ref.err

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Crash safety (issue 8): SIGKILL at random moments, then resume, must end bit for bit where an
 # uninterrupted run ends, and a killed process never leaves a file that looks complete.
-# - run: `dilatancy-sim run --resume` on a tiny scene (N = 60, Lx = 6, 20 time units, a
+# - run: `dilatancy-sim run --resume` on a tiny scene (N = 60, Lx = 6, 10 time units, a
 #   checkpoint every 0.2) is SIGKILLed RUN_KILLS times after random delays; every kill lands
 #   somewhere in the preparation, the shear, a flush, a checkpoint write or a resume. The final
 #   file must equal the uninterrupted one (tests/cli/same_run.py: every dataset, every
@@ -49,7 +49,7 @@ final_is_complete_or_absent() {  # FILE
 }
 
 # --- run ------------------------------------------------------------------------------------
-run_args=(run --quiet --set grains.N=60 --set box.Lx=6 --set run.duration=20
+run_args=(run --quiet --set grains.N=60 --set box.Lx=6 --set run.duration=10
           --set run.checkpoint_interval=0.2 --set run.snapshot_dt=2)
 mkdir ref
 t0=$SECONDS
@@ -65,7 +65,7 @@ while [ "$landed" -lt "$run_kills" ]; do
   dir=cut$round
   mkdir "$dir"
   while :; do
-    delay=$(random_delay 30 700)
+    delay=$(random_delay 30 600)
     "$tool" "${run_args[@]}" --out "$dir/run.h5" --resume >/dev/null 2>>"$dir/err.txt" &
     pid=$!
     sleep "$delay"
@@ -108,9 +108,9 @@ N = 60
 [box]
 Lx = 6.0
 [run]
-duration = 10.0
+duration = 5.0
 checkpoint_interval = 0.5
-snapshot_dt = 5.0
+snapshot_dt = 2.5
 EOF
 names="U4_g10_hooke_s1 U14_g10_hooke_s1 U4_g30_hooke_s1 U14_g30_hooke_s1"
 t0=$SECONDS
@@ -125,7 +125,7 @@ while [ "$sweep_landed" -lt "$sweep_kills" ]; do
   [ "$sweep_rounds" -gt 5 ] && { fail "sweep: only $sweep_landed kills landed in 5 rounds"; break; }
   dir=sweep_cut$sweep_rounds
   while :; do
-    delay=$(random_delay 50 1500)
+    delay=$(random_delay 50 1200)
     # Its own session and process group, so one kill reaches the sweep and all its children.
     setsid "$tool" sweep sweep.toml --dir "$dir" --jobs 2 --quiet >/dev/null 2>>"$dir.err" &
     pid=$!

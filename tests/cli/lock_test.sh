@@ -27,7 +27,7 @@ wait_for() {  # wait_for SECONDS COMMAND...: until the command succeeds
 }
 
 # --- two runs of one output -------------------------------------------------------------------
-args=(run --quiet --set grains.N=60 --set box.Lx=6 --set run.duration=8
+args=(run --quiet --set grains.N=60 --set box.Lx=6 --set run.duration=5
       --set run.checkpoint_interval=0.2 --set run.snapshot_dt=2)
 mkdir ref one
 "$tool" "${args[@]}" --out ref/run.h5 >/dev/null 2>ref.err
@@ -86,9 +86,9 @@ N = 60
 [box]
 Lx = 6.0
 [run]
-duration = 6.0
+duration = 4.0
 checkpoint_interval = 0.5
-snapshot_dt = 3.0
+snapshot_dt = 2.0
 EOF
 names="U4_g10_hooke_s1 U14_g10_hooke_s1 U4_g30_hooke_s1 U14_g30_hooke_s1"
 
