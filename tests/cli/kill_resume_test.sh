@@ -61,7 +61,9 @@ landed=0 round=0 resumes_failed=0 looked_complete=0
 t0=$SECONDS
 while [ "$landed" -lt "$run_kills" ]; do
   round=$((round + 1))
-  [ "$round" -gt 5 ] && { fail "run: only $landed kills landed in 5 rounds (the runs end too soon)"; break; }
+  # Every round but the last should take several kills; a round without any means the runs
+  # end before the first delay, and the test would not attack anything.
+  [ "$round" -gt "$run_kills" ] && { fail "run: only $landed kills landed in $run_kills rounds (the runs end too soon)"; break; }
   dir=cut$round
   mkdir "$dir"
   while :; do
@@ -122,7 +124,7 @@ sweep_landed=0 sweep_rounds=0
 t0=$SECONDS
 while [ "$sweep_landed" -lt "$sweep_kills" ]; do
   sweep_rounds=$((sweep_rounds + 1))
-  [ "$sweep_rounds" -gt 5 ] && { fail "sweep: only $sweep_landed kills landed in 5 rounds"; break; }
+  [ "$sweep_rounds" -gt "$sweep_kills" ] && { fail "sweep: only $sweep_landed kills landed in $sweep_kills rounds"; break; }
   dir=sweep_cut$sweep_rounds
   while :; do
     delay=$(random_delay 50 1200)
