@@ -12,7 +12,8 @@
 #   done, none was run to its end twice, every run file equals the uninterrupted sweep's, and
 #   `dilatancy-fit collect` gives the same table.
 # The delays come from bash's RANDOM seeded with KILL_SEED (printed; set it to replay a
-# failure's sequence of delays, the moments themselves depend on the machine's load).
+# failure's sequence of delays, the moments themselves depend on the machine's load), scaled
+# to the uninterrupted run's and sweep's wall times, so a loaded machine is attacked alike.
 # usage: kill_resume_test.sh DILATANCY-SIM DILATANCY-FIT WORKDIR [RUN_KILLS [SWEEP_KILLS]]
 set -u
 tool=$1
@@ -52,13 +53,19 @@ final_is_complete_or_absent() {  # FILE
 run_args=(run --quiet --set grains.N=60 --set box.Lx=6 --set run.duration=10
           --set run.checkpoint_interval=0.2 --set run.snapshot_dt=2)
 mkdir ref
-t0=$SECONDS
+t0=$(date +%s%N)
 "$tool" "${run_args[@]}" --out ref/run.h5 >/dev/null 2>ref.err
 check "uninterrupted run: exit 0" test $? -eq 0
-echo "uninterrupted run: $((SECONDS - t0)) s"
+ref_ms=$(( ($(date +%s%N) - t0) / 1000000 ))
+# The delays scale with the machine's speed now (a loaded machine is several times slower):
+# up to a quarter of an uninterrupted run, at least 600 ms, so that kills land in the
+# preparation (the first ~10%), the shear, and its end, and each round takes several.
+run_max_ms=$(( ref_ms / 4 > 600 ? ref_ms / 4 : 600 ))
+echo "uninterrupted run: $ref_ms ms; kill delays 30-$run_max_ms ms"
+declare -A left_counts=()
 
 landed=0 round=0 resumes_failed=0 looked_complete=0
-t0=$SECONDS
+t0=$(date +%s%N)
 while [ "$landed" -lt "$run_kills" ]; do
   round=$((round + 1))
   # Every round but the last should take several kills; a round without any means the runs
@@ -67,7 +74,7 @@ while [ "$landed" -lt "$run_kills" ]; do
   dir=cut$round
   mkdir "$dir"
   while :; do
-    delay=$(random_delay 30 600)
+    delay=$(random_delay 30 "$run_max_ms")
     "$tool" "${run_args[@]}" --out "$dir/run.h5" --resume >/dev/null 2>>"$dir/err.txt" &
     pid=$!
     sleep "$delay"
@@ -76,7 +83,9 @@ while [ "$landed" -lt "$run_kills" ]; do
     rc=$?
     if [ "$rc" -eq 137 ]; then
       landed=$((landed + 1))
-      echo "  run kill $landed (round $round) after $delay s: left $(leftovers "$dir/run.h5")"
+      left=$(leftovers "$dir/run.h5")
+      left_counts[$left]=$(( ${left_counts[$left]:-0} + 1 ))
+      echo "  run kill $landed (round $round) after $delay s: left $left"
       final_is_complete_or_absent "$dir/run.h5" || looked_complete=$((looked_complete + 1))
       [ "$landed" -ge "$run_kills" ] && break
     elif [ "$rc" -eq 0 ]; then
@@ -96,7 +105,10 @@ while [ "$landed" -lt "$run_kills" ]; do
 done
 check "no killed run left a complete-looking file that is not complete" test "$looked_complete" -eq 0
 check "no resume refused its files" test "$resumes_failed" -eq 0
-echo "run: $landed SIGKILLs survived in $round round(s), $((SECONDS - t0)) s"
+echo "run: $landed SIGKILLs survived in $round round(s), $(( ($(date +%s%N) - t0) / 1000000000 )) s"
+for k in "${!left_counts[@]}"; do echo "  ${left_counts[$k]} kill(s) left $k"; done | sort -k4
+check "some run kills landed after the packing was made" bash -c "
+  for k in ${!left_counts[*]}; do [[ \$k == p* ]] && exit 0; done; exit 1"
 
 # --- sweep ----------------------------------------------------------------------------------
 cat >sweep.toml <<'EOF'
@@ -115,10 +127,12 @@ checkpoint_interval = 0.5
 snapshot_dt = 2.5
 EOF
 names="U4_g10_hooke_s1 U14_g10_hooke_s1 U4_g30_hooke_s1 U14_g30_hooke_s1"
-t0=$SECONDS
+t0=$(date +%s%N)
 "$tool" sweep sweep.toml --dir sweep_ref --jobs 2 --quiet >/dev/null 2>sweep_ref.err
 check "uninterrupted sweep: exit 0" test $? -eq 0
-echo "uninterrupted sweep: $((SECONDS - t0)) s"
+sweep_ms=$(( ($(date +%s%N) - t0) / 1000000 ))
+sweep_max_ms=$(( sweep_ms / 3 > 1200 ? sweep_ms / 3 : 1200 ))
+echo "uninterrupted sweep: $sweep_ms ms; kill delays 50-$sweep_max_ms ms"
 
 sweep_landed=0 sweep_rounds=0
 t0=$SECONDS
@@ -127,7 +141,7 @@ while [ "$sweep_landed" -lt "$sweep_kills" ]; do
   [ "$sweep_rounds" -gt "$sweep_kills" ] && { fail "sweep: only $sweep_landed kills landed in $sweep_kills rounds"; break; }
   dir=sweep_cut$sweep_rounds
   while :; do
-    delay=$(random_delay 50 1200)
+    delay=$(random_delay 50 "$sweep_max_ms")
     # Its own session and process group, so one kill reaches the sweep and all its children.
     setsid "$tool" sweep sweep.toml --dir "$dir" --jobs 2 --quiet >/dev/null 2>>"$dir.err" &
     pid=$!
