@@ -13,19 +13,20 @@ work=$2
 source "$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/lib.sh"
 rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
 
-# The kill test's scene; its grains overlap by up to ~0.02 of a diameter once the piston's
-# load P = 10 bears on a packing prepared at P0 = 0.1, so a limit of 0.016 (--force past the
-# stability check, which expects 0.022 at impacts) is crossed early in the shear, after the
-# first checkpoint (t = 0.1, step 1000; a sample every 100 steps).
+# The kill test's scene; its grains overlap by up to ~0.0215 of a diameter once the piston's
+# load P = 10 bears on a packing prepared at P0 = 0.1 (measured: 0.017 at step 1100, 0.0215
+# at step 1400, never 0.022), so a limit of 0.018 (--force past the stability check, which
+# expects 0.022 at impacts) is crossed early in the shear, well after the first checkpoint
+# (a checkpoint every 500 steps, a sample every 100).
 mkdir g
 "$tool" run --quiet --force --set grains.N=60 --set box.Lx=6 --set run.duration=4 \
-  --set run.checkpoint_interval=0.1 --set integrator.max_overlap=0.016 --out g/run.h5 >/dev/null 2>g.err
+  --set run.checkpoint_interval=0.05 --set integrator.max_overlap=0.018 --out g/run.h5 >/dev/null 2>g.err
 rc=$?
 echo "  $(cat g.err)"
 check "overlap guard: exit 3" test "$rc" -eq 3
 check "overlap guard: one line naming the overlap, grain, step, time and limit" bash -c "
   [ \$(wc -l <g.err) -eq 1 ] &&
-  grep -qE 'overlap [0-9.]+ of the smaller diameter at grain [0-9]+, step [0-9]+, t = [0-9.]+: beyond integrator.max_overlap = 0.016' g.err"
+  grep -qE 'overlap [0-9.]+ of the smaller diameter at grain [0-9]+, step [0-9]+, t = [0-9.]+: beyond integrator.max_overlap = 0.018' g.err"
 step=$(grep -oE 'step [0-9]+' g.err | grep -oE '[0-9]+')
 check "overlap guard: stopped at a sample (every 100 steps)" test $((step % 100)) -eq 0
 check "overlap guard: no complete file" test ! -e g/run.h5
@@ -33,7 +34,7 @@ check "overlap guard: the last checkpoint is within one interval before the step
 import h5py, numpy as np
 step = $step
 c = h5py.File('g/run.h5.checkpoint')['integers'].attrs
-assert step - 1000 <= c['step'] < step, (c['step'], step)
+assert step - 500 <= c['step'] < step, (c['step'], step)
 f = h5py.File('g/run.h5.partial')
 steps = f['observables/delta/step'][()]
 assert len(steps) == c['run_file/observables/delta'] and steps[-1] == c['step'], (steps[-1], c['step'])
@@ -42,7 +43,7 @@ f.visititems(lambda n, o: bad.append(n) if isinstance(o, h5py.Dataset) and o.dty
 assert not bad, bad
 "
 "$tool" run --quiet --force --set grains.N=60 --set box.Lx=6 --set run.duration=4 \
-  --set run.checkpoint_interval=0.1 --set integrator.max_overlap=0.016 --out g/run.h5 --resume >/dev/null 2>g2.err
+  --set run.checkpoint_interval=0.05 --set integrator.max_overlap=0.018 --out g/run.h5 --resume >/dev/null 2>g2.err
 rc=$?
 check "overlap guard: the resume stops again, at the same step" \
   bash -c "[ $rc -eq 3 ] && grep -q 'step $step,' g2.err"
