@@ -30,6 +30,9 @@ class Handle {
   ~Handle();
   [[nodiscard]] hid get() const noexcept { return id_; }
   [[nodiscard]] bool valid() const noexcept { return id_ >= 0; }
+  /// Closes now and says whether HDF5 succeeded. Closing a dataset writes its cached chunks,
+  /// so on the write path this is where a full disk shows; a destructor would swallow it.
+  [[nodiscard]] bool close() noexcept;
 
  private:
   hid id_ = -1;
@@ -139,7 +142,10 @@ class H5Group {
   [[nodiscard]] std::string path_of(std::string_view object) const;
 
  private:
-  [[noreturn]] void fail(std::string_view what, std::string_view object) const;
+  /// IoError "FILE: WHAT 'GROUP/OBJECT': REASON"; `reason` (the system's, e.g. "No space left
+  /// on device") is taken from HDF5's error stack when not given.
+  [[noreturn]] void fail(std::string_view what, std::string_view object,
+                         std::string reason = {}) const;
   /// ConfigError naming the file and the dataset unless it holds integers or floats.
   void require_numeric_dataset(std::string_view name) const;
   /// ConfigError: a dataset of an input file that HDF5 cannot read back.
