@@ -108,10 +108,19 @@ void ThreadTeam::dispatch(std::size_t chunks, void* context, Invoke invoke) {
   invoke_ = invoke;
   done_.store(0, std::memory_order_relaxed);
   const std::uint32_t generation = generation_.load(std::memory_order_relaxed) + 1;
-  // Release: the job is visible to a thread that takes a chunk of this generation.
-  claim_.store(claim_word(generation, chunks, 0), std::memory_order_release);
+  // Chunk 0 is the caller's before anyone can take it: so a run's chunk c is done by the same
+  // thread run after run (when the workers keep up), and the data it writes stays in that
+  // core's cache for the next run. Release: the job is visible to a thread that takes a chunk.
+  claim_.store(claim_word(generation, chunks, 1), std::memory_order_release);
   generation_.store(generation, std::memory_order_release);
   generation_.notify_all();
+  try {
+    invoke_(context_, 0);
+  } catch (...) {
+    const std::lock_guard<std::mutex> lock(error_mutex_);
+    if (!error_) error_ = std::current_exception();
+  }
+  done_.fetch_add(1, std::memory_order_acq_rel);
   take_chunks(generation);
   const auto all = static_cast<std::uint32_t>(chunks);
   wait_until(done_, [all](std::uint32_t finished) { return finished == all; });

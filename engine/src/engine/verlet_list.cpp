@@ -181,37 +181,25 @@ bool VerletList::stale_at(const state::Coords& q, const state::Coords* v, double
   const std::size_t n = grain_count_built_;
   const auto now = state::components(q, n);
   const auto then = state::components(q_built_, n);
+  bool moved_far = false;
   // Written without an early exit: the loop is one pass over 2N doubles and stays branch-light;
-  // !(d² <= limit²) also catches NaN.
-  const auto moved_far = [&](std::size_t begin, std::size_t end) {
-    bool far = false;
-    if (v == nullptr) {
-      for (std::size_t i = begin; i < end; ++i) {
-        const double dx = box_.dx(now.x[i], then.x[i]);
-        const double dy = now.y[i] - then.y[i];
-        far |= !(dx * dx + dy * dy <= limit2);
-      }
-    } else {
-      const auto vel = state::components(*v, n);
-      for (std::size_t i = begin; i < end; ++i) {
-        const double dx = box_.dx(now.x[i] + vel.x[i] * dt, then.x[i]);
-        const double dy = now.y[i] + vel.y[i] * dt - then.y[i];
-        far |= !(dx * dx + dy * dy <= limit2);
-      }
+  // !(d² <= limit²) also catches NaN. On the calling thread even with a team: another core
+  // reading q and v, just written by the stepper, costs the next loops more than it saves.
+  if (v == nullptr) {
+    for (std::size_t i = 0; i < n; ++i) {
+      const double dx = box_.dx(now.x[i], then.x[i]);
+      const double dy = now.y[i] - then.y[i];
+      moved_far |= !(dx * dx + dy * dy <= limit2);
     }
-    return far;
-  };
-  if (team_ == nullptr || team_->size() == 1) return moved_far(0, n);
-  // A yes/no per grain, OR-ed: the answer cannot depend on how the grains are cut.
-  const std::size_t chunks = team_->size();
-  chunk_moved_far_.assign(chunks, 0);
-  team_->run(chunks, [&](std::size_t chunk) {
-    const auto [begin, end] = parallel::ThreadTeam::chunk(n, chunk, chunks);
-    chunk_moved_far_[chunk] = moved_far(begin, end) ? 1 : 0;
-  });
-  for (const auto far : chunk_moved_far_)
-    if (far != 0) return true;
-  return false;
+  } else {
+    const auto vel = state::components(*v, n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double dx = box_.dx(now.x[i] + vel.x[i] * dt, then.x[i]);
+      const double dy = now.y[i] + vel.y[i] * dt - then.y[i];
+      moved_far |= !(dx * dx + dy * dy <= limit2);
+    }
+  }
+  return moved_far;
 }
 
 }  // namespace dilatancy::neighbor

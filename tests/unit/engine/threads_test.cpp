@@ -2,10 +2,9 @@
 //
 // The force loop cuts the grain-pair list into one range per thread and defers the
 // contributions to grains an earlier range also touches (granular_system.hpp); the neighbour
-// search is cut by cells and the staleness check by grains (verlet_list.cpp); the stepper's
-// element-wise updates by elements (team_algebra.hpp). Each keeps the order of its sums, so the
-// comparison here is exact (==, bit for bit), not a tolerance: any reordering of a floating-
-// point sum would show up within a few steps of a chaotic, dense, sheared scene.
+// search is cut by cells (verlet_list.cpp). Each keeps the order of its sums, so the comparison
+// here is exact (bit for bit), not a tolerance: any reordering of a floating-point sum would
+// show up within a few steps of a dense, sheared scene (checked: see the test's comment).
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -65,21 +64,6 @@ TEST(ThreadTeam, RunsEveryChunkOnceAndRethrowsAChunksException) {
   }
   EXPECT_THROW(ThreadTeam(0), dilatancy::core::ConfigError);
   EXPECT_THROW(ThreadTeam(ThreadTeam::kMaxSize + 1), dilatancy::core::ConfigError);
-}
-
-TEST(ThreadTeam, ChunksCoverTheRangeInOrder) {
-  for (std::size_t count : {0u, 1u, 7u, 1000u}) {
-    for (std::size_t parts : {1u, 2u, 3u, 64u}) {
-      std::size_t next = 0;
-      for (std::size_t m = 0; m < parts; ++m) {
-        const auto [begin, end] = ThreadTeam::chunk(count, m, parts);
-        EXPECT_EQ(begin, next);
-        EXPECT_LE(end - begin, count / parts + 1);
-        next = end;
-      }
-      EXPECT_EQ(next, count);
-    }
-  }
 }
 
 // ---------------------------------------------------------------------------------------------

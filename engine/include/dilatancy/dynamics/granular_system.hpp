@@ -16,29 +16,41 @@
 /// results are bitwise those of one thread (docs/performance.md, "Two threads"):
 ///   - the grain-pair list is cut into T contiguous ranges; the owner of grain g is the first
 ///     range that lists g (computed once per list rebuild);
-///   - range r (one chunk of one team run, on whichever thread takes it) zeroes and then adds
-///     its contributions directly into a_g for the grains it owns (no earlier range touches g;
-///     a later one only defers), and appends the others, (g, ±F·n), to its deferred list, and
-///     its pairs' dissipation terms, in order, to a list of terms; the last range then does
-///     the wall pairs the same way, all deferred (they come after every grain pair);
-///   - range r ≥ 1 then waits for range r − 1 to be complete, adds its deferred list to a and
-///     subtracts its terms, in order, from the sum through range r − 1; the last range adds
-///     the wall list last. These are the same additions, in the same order, as one loop over
-///     the lists; range 0's own sum and writes are the one loop's first part;
-///   - the last, element-wise loop (mass, gravity, drag) is cut by grains.
+///   - each range is one chunk of one team run, on whichever thread takes it. Range 0 zeroes
+///     the grains it owns in a and adds its pairs there directly, as one thread would; then it
+///     computes the wall pairs into a list (they come after every grain pair). A later range r
+///     sums, from 0, the contributions to the grains it owns (no earlier range touches them)
+///     in its own buffer, appends the others, (g, ±F·n), to its deferred list, and keeps its
+///     dissipation terms in order; it then waits for range r − 1 and subtracts its terms, in
+///     order, from the sum through range r − 1;
+///   - after the run the calling thread copies each later range's sums into a, adds its
+///     deferred list, range by range, and then the wall list: the same additions, in the same
+///     order, as one loop over the lists;
+///   - the piston's entries and the last, element-wise loop (mass, gravity, drag) follow on
+///     the calling thread, as on one thread.
 /// The cut only decides who does what, never the order of an addition: any cut gives the same
-/// bits (the ranges are sized to balance the work, threads_test.cpp compares 1, 2 and 3).
+/// bits (threads_test.cpp compares 1, 2 and 3 threads).
+///
+/// Memory: the grains are stored in insertion order, not in space, so the grains of one range
+/// are spread over every cache line of q, v and a. Only the calling thread writes a, and a
+/// later range reads positions and velocities from its own compact copy (gathered, in slot
+/// order, by the calling thread before the run) rather than from q and v: a line just written
+/// by one core and then read at random by another stalls both (measured, docs/performance.md).
+///
 /// This needs the compiler not to contract a·b + c into an FMA in one path and not in the
 /// other; the build passes -ffp-contract=off.
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <span>
+#include <utility>
 #include <vector>
 
 #include "dilatancy/contact/contact.hpp"
 #include "dilatancy/dynamics/scene_geometry.hpp"
 #include "dilatancy/neighbor/verlet_list.hpp"
+#include "dilatancy/parallel/streaming.hpp"
 #include "dilatancy/parallel/thread_team.hpp"
 #include "dilatancy/state/state.hpp"
 
@@ -68,31 +80,25 @@ class GranularSystem {
     const std::size_t n = s.grain_count();
     const Views g{state::components(q, n), state::components(v, n), state::components(a, n),
                   s.grains.radius.data()};
-    const double inverse_mass = 1.0 / s.grains.mass;
-    const auto finish = [&](std::size_t begin, std::size_t end) {
-      for (std::size_t i = begin; i < end; ++i) {
-        g.acc.x[i] = g.acc.x[i] * inverse_mass - drag_ * g.w.x[i];
-        g.acc.y[i] = g.acc.y[i] * inverse_mass - s.g - drag_ * g.w.y[i];
-      }
-    };
     ForceTotals totals;
     if (team_ == nullptr || team_->size() == 1) {
       for (std::size_t i = 0; i < n; ++i) g.acc.x[i] = g.acc.y[i] = 0.0;
       DirectSink direct{g.acc};
-      totals.dissipation_grain_grain = for_each_grain_contact(g, 0, neighbors_.grain_pairs().size(), direct);
+      const auto& gg = neighbors_.grain_pairs();
+      totals.dissipation_grain_grain =
+          for_each_grain_contact(g, gg.first.data(), gg.second.data(), 0, gg.size(), direct);
       DirectWallSink walls{g.acc};
       for_each_wall_contact(q, v, g, walls, totals);
-      add_piston_entries(v, a, totals);
-      finish(0, n);
       last_deferred_ = 0;
     } else {
       add_contacts_on_team(q, v, g, totals);
-      add_piston_entries(v, a, totals);
-      const std::size_t chunks = team_->size();
-      team_->run(chunks, [&](std::size_t chunk) noexcept {
-        const auto [begin, end] = parallel::ThreadTeam::chunk(n, chunk, chunks);
-        finish(begin, end);
-      });
+    }
+    add_piston_entries(v, a, totals);
+
+    const double inverse_mass = 1.0 / s.grains.mass;
+    for (std::size_t i = 0; i < n; ++i) {
+      g.acc.x[i] = g.acc.x[i] * inverse_mass - drag_ * g.w.x[i];
+      g.acc.y[i] = g.acc.y[i] * inverse_mass - s.g - drag_ * g.w.y[i];
     }
     if (drag_ != 0.0) {
       double v2 = 0.0;
@@ -130,17 +136,18 @@ class GranularSystem {
     const double* radius;
   };
 
-  /// For every touching pair k in [begin, end) of the grain list, in list order, calls
+  /// For every touching pair k in [begin, end), in order, with (i, j) = (first[k], second[k])
+  /// indices into g (grain indices, or slots of a range's compact copy), calls
   /// sink(i, j, fx, fy, damping_power): F·n is the force on i (−F·n on j), damping_power =
   /// damping·v_n. Returns −Σ damping_power, summed in that order.
   template <class Sink>
-  double for_each_grain_contact(const Views& g, std::size_t begin, std::size_t end, Sink& sink) const {
+  double for_each_grain_contact(const Views& g, const std::uint32_t* first, const std::uint32_t* second,
+                                std::size_t begin, std::size_t end, Sink& sink) const {
     const SceneGeometry& s = geometry_;
-    const auto& gg = neighbors_.grain_pairs();
     const double* radius = g.radius;
     double dissipation = 0.0;
     for (std::size_t k = begin; k < end; ++k) {
-      const std::uint32_t i = gg.first[k], j = gg.second[k];
+      const std::uint32_t i = first[k], j = second[k];
       const double dx = s.box.dx(g.p.x[i], g.p.x[j]), dy = g.p.y[i] - g.p.y[j];
       const double reach = radius[i] + radius[j];
       const double r2 = dx * dx + dy * dy;
@@ -246,48 +253,60 @@ class GranularSystem {
     double fx, fy;
   };
 
-  /// Range r ≥ 1 of a team: into a for the grains it owns, otherwise deferred; the damping
-  /// terms kept in order. The buffers are sized at the split (upper bounds), so no allocation
-  /// and no capacity check in the loop.
+  /// Range r ≥ 1 of a team, on its compact copy: slot s < owned is a grain the range owns
+  /// (its sum in the range's buffer), a later slot one an earlier range owns (deferred, by
+  /// grain index); the damping terms kept in order. The buffers are sized at the split (upper
+  /// bounds): no allocation and no capacity check in the loop.
   struct RangeSink {
-    state::Components<double> acc;
-    const std::uint8_t* owner;
-    std::uint8_t range;
+    std::uint32_t owned;               // slots [0, owned) are the range's own grains
+    const std::uint32_t* grain;        // grain of each slot
+    double* sum_x;                     // the range's own sums, by slot
+    double* sum_y;
     Deferred* deferred;
     double* terms;
     std::size_t n_deferred = 0, n_terms = 0;
-    void operator()(std::uint32_t i, std::uint32_t j, double fx, double fy, double damping_power) {
-      if (owner[i] == range) {
-        acc.x[i] += fx;
-        acc.y[i] += fy;
+    void operator()(std::uint32_t si, std::uint32_t sj, double fx, double fy, double damping_power) {
+      if (si < owned) {
+        sum_x[si] += fx;
+        sum_y[si] += fy;
       } else {
-        deferred[n_deferred++] = {i, fx, fy};
+        deferred[n_deferred++] = {grain[si], fx, fy};
       }
       // −fx added later is the same IEEE operation as fx subtracted now.
-      if (owner[j] == range) {
-        acc.x[j] -= fx;
-        acc.y[j] -= fy;
+      if (sj < owned) {
+        sum_x[sj] -= fx;
+        sum_y[sj] -= fy;
       } else {
-        deferred[n_deferred++] = {j, -fx, -fy};
+        deferred[n_deferred++] = {grain[sj], -fx, -fy};
       }
       terms[n_terms++] = damping_power;
     }
   };
-  /// The walls on a team: every contribution deferred (they follow all grain pairs).
+  /// The walls on a team: every contribution deferred (they follow all grain pairs), into a
+  /// buffer sized at the split.
   struct WallDeferSink {
-    std::vector<Deferred>* out;
-    void operator()(std::uint32_t i, double fx, double fy) const { out->push_back({i, fx, fy}); }
+    Deferred* out;
+    std::size_t n = 0;
+    void operator()(std::uint32_t i, double fx, double fy) { out[n++] = {i, fx, fy}; }
   };
 
-  /// Per range: what it computes and leaves for the next range. Cache-line aligned, so ranges
+  /// Per range: what it computes and leaves for the merge. Cache-line aligned, so ranges
   /// running at once on two threads do not write to one line.
   struct alignas(64) RangeScratch {
+    std::vector<std::uint32_t> zeroes;   // range 0: the grains it owns, set to 0 in a first
+    // Range ≥ 1: its compact copy. grain[s] is the grain in slot s, the owned ones first, then
+    // those an earlier range owns; its pairs as slot pairs, in list order.
+    std::vector<std::uint32_t> grain;
+    std::uint32_t owned = 0;
+    std::vector<std::uint32_t> slot_first, slot_second;
+    std::vector<double> radius;                   // per slot
+    std::vector<double> qx, qy, vx, vy;           // per slot, gathered before each run
+    std::vector<double> sum_x, sum_y;             // per owned slot
     std::vector<Deferred> deferred;
     std::vector<double> terms;
-    std::vector<std::uint32_t> zeroes;  // the grains this range owns: set to 0 before it adds
     std::size_t n_deferred = 0;
-    double dissipation_through = 0.0;   // −Σ damping_power over ranges 0 … r, in list order
-    parallel::Signal complete;          // raised when a holds ranges 0 … r and the sum is set
+    double dissipation_through = 0.0;    // −Σ damping_power over ranges 0 … r, in list order
+    parallel::Signal complete;           // raised when dissipation_through is set
   };
 
   /// The cut of the grain list into the team's ranges, valid for one list build.
@@ -296,19 +315,23 @@ class GranularSystem {
     std::uint64_t built = 0;              // neighbors_.rebuild_count() it was made for
     std::vector<std::size_t> bounds;      // range r is [bounds[r], bounds[r+1])
     std::vector<std::uint8_t> owner;      // per grain: first range listing it (0 if none)
+    std::vector<std::uint32_t> slot;      // per grain: its slot in range slot_range[grain] …
+    std::vector<std::uint8_t> slot_range; // … (scratch while the slots are made)
     std::vector<RangeScratch> scratch;    // per range
     std::vector<Deferred> walls;          // the wall contributions, in order
+    std::size_t n_walls = 0;
     ForceTotals wall_totals;              // the sums over the wall pairs
     std::uint32_t stamp = 0;              // one per evaluation, for the signals
   };
 
   static constexpr std::uint8_t kUnlisted = 0xFF;
+  static constexpr std::uint32_t kNoSlot = 0xFFFFFFFFu;
 
-  /// Range sizes: range 0 adds directly; a later range also keeps its terms and afterwards
-  /// adds its deferred list and subtracts its terms one by one (a dependent chain, about
-  /// kChainCost of a pair's work per listed pair), and the last range also does the walls
-  /// (about a pair's work each). The ranges are sized so that each has about the same work.
-  static constexpr double kChainCost = 0.2;
+  /// Range sizes, in units of a pair's work: range 0 takes its pairs and the walls (about a
+  /// pair each); a later range its pairs, each with about kChainCost more (the deferred list
+  /// and the terms it keeps, and the chain of subtractions afterwards). The serial gather and
+  /// merge are not balanced (they are on the calling thread either way).
+  static constexpr double kChainCost = 0.3;
 
   void update_split(std::size_t n) const {
     const std::size_t ranges = team_->size();
@@ -318,38 +341,69 @@ class GranularSystem {
     Split& sp = split_;
     sp.ranges = ranges;
     sp.built = neighbors_.rebuild_count();
-    // Equal work W: range 0 takes W pairs, ranges 1 … T−2 W/(1 + c), the last (W − walls)/(1 + c).
+    // Equal work W: range 0 has W − walls pairs, every later range W / (1 + c).
     const double P = static_cast<double>(gg.size()), c = kChainCost;
-    const double walls = static_cast<double>(neighbors_.bottom_pairs().size() + neighbors_.top_pairs().size());
-    const double later = static_cast<double>(ranges - 1) / (1.0 + c);
-    const double work = (P + walls / (1.0 + c)) / (1.0 + later);
+    const std::size_t n_walls = neighbors_.bottom_pairs().size() + neighbors_.top_pairs().size();
+    const double work = (P + static_cast<double>(n_walls)) / (1.0 + static_cast<double>(ranges - 1) / (1.0 + c));
     sp.bounds.assign(ranges + 1, gg.size());
     sp.bounds[0] = 0;
-    double end = 0.0;
-    for (std::size_t r = 0; r + 1 < ranges; ++r) {
-      end += r == 0 ? work : work / (1.0 + c);
-      sp.bounds[r + 1] = std::min(gg.size(), static_cast<std::size_t>(std::max(0.0, std::round(end))));
+    double end = work - static_cast<double>(n_walls);
+    for (std::size_t r = 1; r < ranges; ++r) {
+      sp.bounds[r] = std::min(gg.size(), static_cast<std::size_t>(std::max(0.0, std::round(end))));
+      end += work / (1.0 + c);
     }
     sp.owner.assign(n, kUnlisted);
+    sp.slot.assign(n, kNoSlot);
+    sp.slot_range.assign(n, kUnlisted);
     sp.scratch.resize(ranges);
-    for (std::size_t r = 0; r < ranges; ++r) {
+    for (std::size_t k = 0; k < sp.bounds[1]; ++k) sp.owner[gg.first[k]] = sp.owner[gg.second[k]] = 0;
+    for (std::size_t r = 1; r < ranges; ++r) {
       RangeScratch& rs = sp.scratch[r];
-      std::size_t deferred = 0;
-      for (std::size_t k = sp.bounds[r]; k < sp.bounds[r + 1]; ++k) {
-        for (const std::uint32_t grain : {gg.first[k], gg.second[k]}) {
-          if (sp.owner[grain] == kUnlisted) sp.owner[grain] = static_cast<std::uint8_t>(r);
-          if (sp.owner[grain] != r) ++deferred;
+      const std::size_t begin = sp.bounds[r], end_r = sp.bounds[r + 1];
+      // Slots: first the grains this range owns, in order of appearance, then the others.
+      rs.grain.clear();
+      for (std::size_t k = begin; k < end_r; ++k) {
+        for (const std::uint32_t i : {gg.first[k], gg.second[k]}) {
+          if (sp.owner[i] != kUnlisted) continue;
+          sp.owner[i] = sp.slot_range[i] = static_cast<std::uint8_t>(r);
+          sp.slot[i] = static_cast<std::uint32_t>(rs.grain.size());
+          rs.grain.push_back(i);
         }
       }
+      rs.owned = static_cast<std::uint32_t>(rs.grain.size());
+      std::size_t deferred = 0;
+      rs.slot_first.resize(end_r - begin);
+      rs.slot_second.resize(end_r - begin);
+      for (std::size_t k = begin; k < end_r; ++k) {
+        for (int side = 0; side < 2; ++side) {
+          const std::uint32_t i = side == 0 ? gg.first[k] : gg.second[k];
+          if (sp.owner[i] != r) {
+            ++deferred;
+            if (sp.slot_range[i] != r) {  // an earlier range's grain, not yet a slot here
+              sp.slot_range[i] = static_cast<std::uint8_t>(r);
+              sp.slot[i] = static_cast<std::uint32_t>(rs.grain.size());
+              rs.grain.push_back(i);
+            }
+          }
+          (side == 0 ? rs.slot_first : rs.slot_second)[k - begin] = sp.slot[i];
+        }
+      }
+      rs.radius.resize(rs.grain.size());
+      for (std::size_t slot = 0; slot < rs.grain.size(); ++slot)
+        rs.radius[slot] = geometry_.grains.radius[rs.grain[slot]];
+      for (auto* x : {&rs.qx, &rs.qy, &rs.vx, &rs.vy}) x->resize(rs.grain.size());
+      rs.sum_x.resize(rs.owned);
+      rs.sum_y.resize(rs.owned);
       rs.deferred.resize(deferred);
-      rs.terms.resize(sp.bounds[r + 1] - sp.bounds[r]);
-      rs.zeroes.clear();
+      rs.terms.resize(end_r - begin);
     }
+    RangeScratch& first = sp.scratch[0];
+    first.zeroes.clear();
     for (std::size_t i = 0; i < n; ++i) {
       if (sp.owner[i] == kUnlisted) sp.owner[i] = 0;  // in no grain pair: range 0 zeroes it
-      sp.scratch[sp.owner[i]].zeroes.push_back(static_cast<std::uint32_t>(i));
+      if (sp.owner[i] == 0) first.zeroes.push_back(static_cast<std::uint32_t>(i));
     }
-    sp.walls.reserve(neighbors_.bottom_pairs().size() + neighbors_.top_pairs().size());
+    sp.walls.resize(n_walls);
   }
 
   /// Grain and wall pairs on the team (the header's scheme); sets the grain-pair dissipation
@@ -361,51 +415,75 @@ class GranularSystem {
     if (++sp.stamp == 0) sp.stamp = 1;  // 0 is a fresh signal's value
     const std::uint32_t stamp = sp.stamp;
     const std::size_t last = sp.ranges - 1;
+    // The compact copies, gathered here: q and v stay in this core's cache (see the header).
+    for (std::size_t r = 1; r < sp.ranges; ++r) {
+      RangeScratch& rs = sp.scratch[r];
+      parallel::gather_streaming(rs.grain, g.p.x.data(), rs.qx.data());
+      parallel::gather_streaming(rs.grain, g.p.y.data(), rs.qy.data());
+      parallel::gather_streaming(rs.grain, g.w.x.data(), rs.vx.data());
+      parallel::gather_streaming(rs.grain, g.w.y.data(), rs.vy.data());
+    }
+    parallel::streaming_fence();
+    const auto& gg = neighbors_.grain_pairs();
     // noexcept: a later range waits for the earlier one's signal, so none may leave early.
     team_->run(sp.ranges, [&](std::size_t range) noexcept {
       RangeScratch& rs = sp.scratch[range];
-      for (const std::uint32_t i : rs.zeroes) g.acc.x[i] = g.acc.y[i] = 0.0;
-      const std::size_t begin = sp.bounds[range], end = sp.bounds[range + 1];
       if (range == 0) {
+        for (const std::uint32_t i : rs.zeroes) g.acc.x[i] = g.acc.y[i] = 0.0;
         DirectSink direct{g.acc};
-        rs.dissipation_through = for_each_grain_contact(g, begin, end, direct);
+        rs.dissipation_through =
+            for_each_grain_contact(g, gg.first.data(), gg.second.data(), 0, sp.bounds[1], direct);
         rs.n_deferred = 0;
         rs.complete.raise(stamp);
+        ForceTotals wall_totals;
+        WallDeferSink walls{sp.walls.data()};
+        for_each_wall_contact(q, v, g, walls, wall_totals);
+        sp.n_walls = walls.n;
+        sp.wall_totals = wall_totals;
         return;
       }
-      RangeSink sink{g.acc, sp.owner.data(), static_cast<std::uint8_t>(range), rs.deferred.data(),
+      const Views mine{{std::span<const double>(rs.qx), std::span<const double>(rs.qy)},
+                       {std::span<const double>(rs.vx), std::span<const double>(rs.vy)},
+                       g.acc,
+                       rs.radius.data()};
+      std::fill(rs.sum_x.begin(), rs.sum_x.end(), 0.0);
+      std::fill(rs.sum_y.begin(), rs.sum_y.end(), 0.0);
+      RangeSink sink{rs.owned, rs.grain.data(), rs.sum_x.data(), rs.sum_y.data(), rs.deferred.data(),
                      rs.terms.data()};
-      for_each_grain_contact(g, begin, end, sink);
+      for_each_grain_contact(mine, rs.slot_first.data(), rs.slot_second.data(), 0, rs.slot_first.size(), sink);
       rs.n_deferred = sink.n_deferred;
-      if (range == last) {
-        sp.walls.clear();
-        sp.wall_totals = ForceTotals{};
-        WallDeferSink walls{&sp.walls};
-        for_each_wall_contact(q, v, g, walls, sp.wall_totals);
-      }
+      // The dissipation chain goes on here, off the calling thread: it needs only the sum
+      // through the range before (a later chunk may wait for an earlier one).
       const RangeScratch& before = sp.scratch[range - 1];
       before.complete.await(stamp);
-      for (std::size_t k = 0; k < sink.n_deferred; ++k) {
+      double dissipation = before.dissipation_through;
+      for (std::size_t k = 0; k < sink.n_terms; ++k) dissipation -= rs.terms[k];
+      rs.dissipation_through = dissipation;
+      rs.complete.raise(stamp);
+    });
+    // The merge, in range order, on the calling thread (the only writer of a).
+    for (std::size_t r = 1; r < sp.ranges; ++r) {
+      const RangeScratch& rs = sp.scratch[r];
+      for (std::size_t slot = 0; slot < rs.owned; ++slot) {
+        g.acc.x[rs.grain[slot]] = rs.sum_x[slot];
+        g.acc.y[rs.grain[slot]] = rs.sum_y[slot];
+      }
+      for (std::size_t k = 0; k < rs.n_deferred; ++k) {
         const Deferred& d = rs.deferred[k];
         g.acc.x[d.grain] += d.fx;
         g.acc.y[d.grain] += d.fy;
       }
-      double dissipation = before.dissipation_through;
-      for (std::size_t k = 0; k < sink.n_terms; ++k) dissipation -= rs.terms[k];
-      rs.dissipation_through = dissipation;
-      if (range == last) {
-        for (const Deferred& d : sp.walls) {
-          g.acc.x[d.grain] += d.fx;
-          g.acc.y[d.grain] += d.fy;
-        }
-      }
-      rs.complete.raise(stamp);
-    });
+    }
+    for (std::size_t k = 0; k < sp.n_walls; ++k) {
+      const Deferred& d = sp.walls[k];
+      g.acc.x[d.grain] += d.fx;
+      g.acc.y[d.grain] += d.fy;
+    }
     totals.dissipation_grain_grain = sp.scratch[last].dissipation_through;
     totals.piston_force_x = sp.wall_totals.piston_force_x;
     totals.piston_force_y = sp.wall_totals.piston_force_y;
     totals.dissipation_grain_wall = sp.wall_totals.dissipation_grain_wall;
-    std::size_t deferred = sp.walls.size();
+    std::size_t deferred = sp.n_walls;
     for (std::size_t r = 1; r < sp.ranges; ++r) deferred += sp.scratch[r].n_deferred;
     last_deferred_ = deferred;
   }

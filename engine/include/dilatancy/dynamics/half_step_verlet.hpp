@@ -17,12 +17,10 @@
 /// std::ref (odeint takes it by value), the state a std::pair of references to q and v, laid out
 /// [x_0..x_{n-1} | y_0..y_{n-1}] (STYLE P3). The acceleration is stored between steps; call
 /// reset() whenever the force field changes outside the stepper (STYLE P4).
-///
-/// The default algebra is parallel::TeamAlgebra: odeint's range algebra, whose element-wise
-/// loops can be cut across a thread team (algebra().team) with the same bits.
 #include <type_traits>
 #include <utility>
 
+#include <boost/numeric/odeint/algebra/algebra_dispatcher.hpp>
 #include <boost/numeric/odeint/algebra/operations_dispatcher.hpp>
 #include <boost/numeric/odeint/stepper/base/algebra_stepper_base.hpp>
 #include <boost/numeric/odeint/stepper/stepper_categories.hpp>
@@ -32,18 +30,15 @@
 #include <boost/numeric/odeint/util/state_wrapper.hpp>
 #include <boost/numeric/odeint/util/unwrap_reference.hpp>
 
-#include "dilatancy/parallel/team_algebra.hpp"
-
 namespace dilatancy::dynamics {
 
 namespace odeint = boost::numeric::odeint;
 
 /// Template parameters as odeint's velocity_verlet (Coor, Velocity, Value, Acceleration, Time,
-/// TimeSq, Algebra, Operations, Resizer), so the two are interchangeable in integrate_const;
-/// the default Algebra differs (see above).
+/// TimeSq, Algebra, Operations, Resizer), so the two are interchangeable in integrate_const.
 template <class Coor, class Velocity = Coor, class Value = double, class Acceleration = Coor,
           class Time = Value, class TimeSq = Time,
-          class Algebra = parallel::TeamAlgebra,
+          class Algebra = typename odeint::algebra_dispatcher<Coor>::algebra_type,
           class Operations = typename odeint::operations_dispatcher<Coor>::operations_type,
           class Resizer = odeint::initially_resizer>
 class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> {
@@ -99,12 +94,25 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
     auto& algebra = algebra_stepper_base_type::m_algebra;
     using Sum2 = typename operations_type::template scale_sum2<value_type, time_type>;
 
-    algebra.for_each3(vout, vin, ain, Sum2(one, one_half * dt));  // v_half
-    algebra.for_each3(qout, qin, vout, Sum2(one, dt));            // q(t + dt)
+    // v_half, then q(t + dt), in one pass over the elements.
+    algebra.for_each5(vout, vin, ain, qout, qin, KickDrift<Sum2>{Sum2(one, one_half * dt), Sum2(one, dt)});
     typename odeint::unwrap_reference<System>::type& sys = system;
     sys(qout, std::as_const(vout), aout, t + dt);  // A(q(t+dt), v_half)
     algebra.for_each3(vout, vout, aout, Sum2(one, one_half * dt));
   }
+
+  /// v_half = v + ½ a dt and then q + v_half dt for one element: the step's first two
+  /// updates in one pass over the state (v_half is not read back from memory), with the bits
+  /// of two scale_sum2 passes.
+  template <class Sum2>
+  struct KickDrift {
+    Sum2 kick, drift;
+    template <class V, class VIn, class A, class Q, class QIn>
+    void operator()(V& v, const VIn& v_in, const A& a, Q& q, const QIn& q_in) const {
+      kick(v, v_in, a);
+      drift(q, q_in, v);
+    }
+  };
 
   template <class StateIn>
   void adjust_size(const StateIn& x) {

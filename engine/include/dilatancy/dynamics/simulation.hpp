@@ -4,10 +4,12 @@
 /// scene's constants between steps and call forces_changed().
 ///
 /// Threads (integrator.threads): set_threads(T) gives the step a persistent team of T threads,
-/// shared by the force evaluation (granular_system.hpp), the neighbour check and search
-/// (verlet_list.hpp) and the stepper's element-wise updates (parallel/team_algebra.hpp, for
-/// HalfStepVerlet); the piston, the CVODE sub-steps and the energy account stay on the calling
-/// thread. Each part keeps the order of its sums, so a run is the same bit for bit with any T.
+/// shared by the force evaluation (granular_system.hpp) and the neighbour search at a list
+/// rebuild (verlet_list.hpp). The element-wise updates of the stepper, the staleness check,
+/// the piston, the CVODE sub-steps and the energy account stay on the calling thread: they
+/// write or read every grain's line, and another core touching those lines costs more than it
+/// saves (docs/performance.md, "Two threads"). Each part keeps the order of its sums, so a run
+/// is the same bit for bit with any T.
 ///
 /// Timing (for `dilatancy-sim bench` only): the third template parameter is NoStepTiming for
 /// every real run, which compiles to the plain step; StepTiming adds clock reads around the
@@ -216,7 +218,6 @@ class Simulation {
         threads == 1 ? nullptr : std::make_unique<parallel::ThreadTeam>(threads);
     system_.set_team(team.get());
     neighbors_.set_team(team.get());
-    if constexpr (requires { stepper_.algebra().team; }) stepper_.algebra().team = team.get();
     team_ = std::move(team);  // the old team ends here, after nobody refers to it
   }
   [[nodiscard]] std::size_t threads() const noexcept { return team_ ? team_->size() : 1; }

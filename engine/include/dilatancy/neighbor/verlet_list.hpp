@@ -75,9 +75,9 @@ class VerletList {
   [[nodiscard]] double built_piston_y() const noexcept { return piston_y_built_; }
   [[nodiscard]] const CellList& cells() const noexcept { return cells_; }
 
-  /// Check and rebuild on this team from now on (nullptr or a team of 1: on the calling
-  /// thread); the team must outlive the calls. The lists and the answers are the same, bit for
-  /// bit: the grain-pair search is cut by cells and joined in cell order, the check is an OR.
+  /// Search the grain pairs on this team at every rebuild from now on (nullptr or a team of 1:
+  /// on the calling thread); the team must outlive the calls. The lists are the same, pair for
+  /// pair: the search is cut by cells and the pieces joined in cell order.
   void set_team(parallel::ThreadTeam* team) noexcept { team_ = team; }
 
  private:
@@ -99,7 +99,6 @@ class VerletList {
   parallel::ThreadTeam* team_ = nullptr;  // not owned
   std::vector<std::size_t> cell_cuts_;       // chunk c searches cells [cut c, cut c+1)
   std::vector<PairIndices> chunk_pairs_;     // chunks ≥ 1: their part of the grain pairs
-  mutable std::vector<std::uint8_t> chunk_moved_far_;  // the check's answer per chunk
   scene::Box box_{1.0};
   CellList cells_;
   RowBuckets buckets_;

@@ -6,8 +6,10 @@
 /// take chunks in turn, each the next one not yet taken: so when a worker is late (descheduled
 /// on a busy machine) the caller takes its chunks instead of waiting for it. What a chunk
 /// computes must therefore depend on c alone, never on who runs it or when; the engine cuts
-/// its loops into fixed contiguous chunks (chunk()), one per member, and keeps the order of
-/// every sum (granular_system.hpp), so its results are the same bit for bit on any team.
+/// its loops into fixed pieces, one per member, and keeps the order of every sum
+/// (granular_system.hpp), so its results are the same bit for bit on any team. Chunk 0 is
+/// always the caller's, so with workers that keep up, chunk c runs on the same thread every
+/// time and its data stay in that core's cache.
 ///
 /// A step makes a handful of runs of a few microseconds each, so the workers do not go to
 /// sleep between them: they spin for up to kSpinSeconds (the gaps inside a step are shorter)
@@ -20,7 +22,6 @@
 #include <mutex>
 #include <thread>
 #include <type_traits>
-#include <utility>
 #include <vector>
 
 namespace dilatancy::parallel {
@@ -72,13 +73,6 @@ class ThreadTeam {
     using W = std::remove_reference_t<Work>;
     dispatch(chunks, const_cast<void*>(static_cast<const void*>(&work)),
              [](void* context, std::size_t chunk) { (*static_cast<W*>(context))(chunk); });
-  }
-
-  /// Chunk `chunk`'s share [begin, end) of `count` items cut into `chunks` contiguous pieces
-  /// whose sizes differ by at most one, in chunk order.
-  [[nodiscard]] static std::pair<std::size_t, std::size_t> chunk(std::size_t count, std::size_t chunk,
-                                                                 std::size_t chunks) noexcept {
-    return {count * chunk / chunks, count * (chunk + 1) / chunks};
   }
 
  private:
