@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 #include <random>
 #include <set>
@@ -68,6 +69,37 @@ TEST(Box, MinimumImageIsTheNearestImage) {
   EXPECT_NEAR(box.dx(0.3 + 3 * 60.0, 0.1), 0.2, 1e-12);
   EXPECT_NEAR(box.dx(0.1, 0.3 - 5 * 60.0), -0.2, 1e-12);
   EXPECT_NEAR(box.dx(1e6 + 0.25, 0.0), 0.25 + 1e6 - 60.0 * std::round(1e6 / 60.0), 1e-9);
+}
+
+TEST(Box, DisplacementIsBitwiseTheIeeeRemainderWithoutCallingIt) {
+  // dx replaces remainder(d, Lx) by sign(d)·(|d| − Lx) for Lx/2 < |d| < 3Lx/2 (exact by
+  // Sterbenz), and the staleness check uses abs_dx_near, its magnitude without a branch: the
+  // results of every run depend on these bits, so they are compared as bits, across the
+  // edges of that range (±Lx/2, ±3Lx/2, their neighbours) and at random, for the paper's Lx
+  // and the widest tiled bench box.
+  for (const double Lx : {60.0, 15.0, 15000.0}) {
+    const sc::Box box{Lx};
+    const auto reference = [Lx](double d) { return std::abs(d) > 0.5 * Lx ? std::remainder(d, Lx) : d; };
+    std::vector<double> d = {0.0, -0.0, 0.5 * Lx, -0.5 * Lx, 1.5 * Lx, -1.5 * Lx, Lx, -Lx, 2.0 * Lx, 1e6, -1e6};
+    for (const double edge : {0.5 * Lx, 1.5 * Lx, Lx})
+      for (const double sign : {1.0, -1.0}) {
+        d.push_back(std::nextafter(sign * edge, 0.0));
+        d.push_back(std::nextafter(sign * edge, sign * 1e300));
+      }
+    std::mt19937_64 rng(17);
+    std::uniform_real_distribution<double> u(-3.0 * Lx, 3.0 * Lx);
+    for (int t = 0; t < 20000; ++t) d.push_back(u(rng));
+    for (const double x : d) {
+      const double want = reference(x), got = box.dx(x, 0.0);
+      ASSERT_EQ(std::memcmp(&want, &got, sizeof want), 0) << "Lx " << Lx << ", d " << x << ": " << got << " vs " << want;
+      if (std::abs(x) < 1.5 * Lx) {
+        const double want_size = std::abs(want), near = box.abs_dx_near(x, 0.0);
+        ASSERT_EQ(std::memcmp(&want_size, &near, sizeof near), 0) << "abs_dx_near, Lx " << Lx << ", d " << x;
+      } else {
+        ASSERT_GE(box.abs_dx_near(x, 0.0), 0.5 * Lx) << "abs_dx_near must not read a far d as near: " << x;
+      }
+    }
+  }
 }
 
 TEST(Box, WrapLandsInTheHalfOpenPeriod) {

@@ -16,11 +16,33 @@ struct Box {
   /// For |x_i − x_j| ≤ Lx/2 the result is the plain difference, bit for bit; beyond it is the
   /// IEEE remainder of the difference by Lx, which is exact, so the only rounding is the one in
   /// x_i − x_j itself. A tie |d| = Lx/2 is returned unchanged (both images are equally near).
-  /// The branch keeps the common case (no wrap) free of a libm call.
+  /// For Lx/2 < |d| < 3Lx/2 the remainder is d ∓ Lx, and that subtraction is exact (Sterbenz:
+  /// Lx/2 ≤ |d| ≤ 2Lx), so it is computed without libm, as a select the compiler can make
+  /// branch-free: the grain pairs (positions wrapped at each list rebuild) never leave that
+  /// range, only the piston's (X = U·t is never wrapped) reach the libm call.
   [[nodiscard]] double dx(double x_i, double x_j) const noexcept {
     const double d = x_i - x_j;
-    return std::abs(d) > 0.5 * Lx ? std::remainder(d, Lx) : d;
+    const double size = std::abs(d);
+    if (size < 1.5 * Lx) [[likely]]
+      return near_image(d, size);
+    return std::remainder(d, Lx);
   }
+
+  /// |dx| for displacements known to be below 3Lx/2 (e.g. between two wrapped positions): the
+  /// same bits there, as min(|d|, ||d| − Lx|) (no branch, no libm call). Beyond that range it is ≥ Lx/2, never a false small distance; NaN stays NaN.
+  [[nodiscard]] double abs_dx_near(double x_i, double x_j) const noexcept {
+    const double size = std::abs(x_i - x_j), other = std::abs(size - Lx);
+    return other < size ? other : size;
+  }
+
+ private:
+  /// remainder(d, Lx) for |d| < 3Lx/2: sign(d)·(|d| − Lx), both operations exact, which also
+  /// gives remainder's zero its sign (that of d) at |d| = Lx.
+  [[nodiscard]] double near_image(double d, double size) const noexcept {
+    return size > 0.5 * Lx ? (size - Lx) * std::copysign(1.0, d) : d;
+  }
+
+ public:
 
   /// x mapped into [0, Lx) for every finite x. fmod is exact; adding Lx to a tiny negative
   /// remainder can round to Lx itself, which is the point 0 on the circle. NaN stays NaN.
