@@ -196,6 +196,25 @@ TEST(Threads, HertzWithTheOdeintStepperAndDragIsBitwiseTheSame) {
                                                                            0.5);
 }
 
+TEST(Threads, WideLayerWithManyForceBlocksIsBitwiseTheSame) {
+  // 2400 grains (24 rows of 100), ~7000 listed grain pairs: the force loop's blocks of 256
+  // pairs (granular_system.hpp) and the team's range bounds fall at many places, never on
+  // each other by design. 300 steps: a few list builds (each a new cut).
+  const Scene sc = compressed_sheared_layer(23, 24, 100, 2.0);
+  const dilatancy::contact::Hooke law{2e5, 10.0};
+  const Outcome one = run<dilatancy::contact::Hooke, HalfStep>(sc, law, 1, 300, 0.0);
+  EXPECT_GE(one.rebuilds, 2u);
+  EXPECT_GT(one.pairs.size() / 2, 6000u);
+  for (const std::size_t threads : {2u, 3u}) {
+    const Outcome many = run<dilatancy::contact::Hooke, HalfStep>(sc, law, threads, 300, 0.0);
+    EXPECT_GT(many.deferred, 0u) << threads << " threads";
+    EXPECT_TRUE(same_bits(one.q, many.q)) << threads << " threads: positions differ";
+    EXPECT_TRUE(same_bits(one.v, many.v)) << threads << " threads: velocities differ";
+    EXPECT_TRUE(same_bits(one.account, many.account)) << threads << " threads: energy account differs";
+    EXPECT_TRUE(same_bits(one.pairs, many.pairs)) << threads << " threads: neighbour list differs";
+  }
+}
+
 TEST(Threads, SwitchingTheCountMidRunChangesNothing) {
   // The bench times chunks of one trajectory at alternating counts: that must be one run.
   const Scene sc = compressed_sheared_layer(5, 16, 12, 2.0);

@@ -140,26 +140,48 @@ class GranularSystem {
   /// indices into g (grain indices, or slots of a range's compact copy), calls
   /// sink(i, j, fx, fy, damping_power): F·n is the force on i (−F·n on j), damping_power =
   /// damping·v_n. Returns −Σ damping_power, summed in that order.
+  ///
+  /// Two passes per block of kBlock listed pairs: the first computes every pair's separation
+  /// and appends it to a stack buffer, advancing the buffer's end only for a touching pair
+  /// (no branch: about half the listed pairs touch, at random, which a branch predictor cannot
+  /// learn); the second computes the forces of the touching ones, in list order. The same
+  /// operations on the same values as one loop with a `continue`: the same bits.
   template <class Sink>
   double for_each_grain_contact(const Views& g, const std::uint32_t* first, const std::uint32_t* second,
                                 std::size_t begin, std::size_t end, Sink& sink) const {
-    const SceneGeometry& s = geometry_;
+    const scene::Box box = geometry_.box;  // a copy: the sink's stores cannot alias Lx
     const double* radius = g.radius;
     double dissipation = 0.0;
-    for (std::size_t k = begin; k < end; ++k) {
-      const std::uint32_t i = first[k], j = second[k];
-      const double dx = s.box.dx(g.p.x[i], g.p.x[j]), dy = g.p.y[i] - g.p.y[j];
-      const double reach = radius[i] + radius[j];
-      const double r2 = dx * dx + dy * dy;
-      if (r2 >= reach * reach) continue;
-      const double r = std::sqrt(r2);
-      const double nx = dx / r, ny = dy / r;
-      const double v_n = (g.w.x[i] - g.w.x[j]) * nx + (g.w.y[i] - g.w.y[j]) * ny;
-      const contact::NormalForce f = law_.force({reach - r, v_n, radius[i] * radius[j] / reach});
-      const double F = f.elastic + f.damping;
-      const double damping_power = f.damping * v_n;
-      sink(i, j, F * nx, F * ny, damping_power);
-      dissipation -= damping_power;
+    struct Touching {
+      std::uint32_t k;
+      double dx, dy, r2;
+    };
+    constexpr std::size_t kBlock = 256;
+    Touching touching[kBlock];
+    for (std::size_t block = begin; block < end; block += kBlock) {
+      const std::size_t block_end = std::min(end, block + kBlock);
+      std::size_t count = 0;
+      for (std::size_t k = block; k < block_end; ++k) {
+        const std::uint32_t i = first[k], j = second[k];
+        const double dx = box.dx(g.p.x[i], g.p.x[j]), dy = g.p.y[i] - g.p.y[j];
+        const double reach = radius[i] + radius[j];
+        const double r2 = dx * dx + dy * dy;
+        touching[count] = {static_cast<std::uint32_t>(k), dx, dy, r2};
+        count += !(r2 >= reach * reach);  // NaN counts as touching, as the loop's `continue` did
+      }
+      for (std::size_t c = 0; c < count; ++c) {
+        const Touching& t = touching[c];
+        const std::uint32_t i = first[t.k], j = second[t.k];
+        const double reach = radius[i] + radius[j];
+        const double r = std::sqrt(t.r2);
+        const double nx = t.dx / r, ny = t.dy / r;
+        const double v_n = (g.w.x[i] - g.w.x[j]) * nx + (g.w.y[i] - g.w.y[j]) * ny;
+        const contact::NormalForce f = law_.force({reach - r, v_n, radius[i] * radius[j] / reach});
+        const double F = f.elastic + f.damping;
+        const double damping_power = f.damping * v_n;
+        sink(i, j, F * nx, F * ny, damping_power);
+        dissipation -= damping_power;
+      }
     }
     return dissipation;
   }
