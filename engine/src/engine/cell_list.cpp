@@ -61,6 +61,7 @@ void CellList::rebuild(const state::Coords& q, std::size_t n, const scene::Box& 
   const std::size_t max_rows = std::max<std::size_t>(1, max_cells / columns_);
   rows_ = std::min(cells_along(y_hi - y_lo, cell), max_rows);
   height_ = std::max(cell, (y_hi - y_lo) / static_cast<double>(rows_));
+  column_major_ = columns_ > rows_;
 
   const std::size_t n_cells = cell_count();
   cell_.resize(n);
@@ -69,7 +70,7 @@ void CellList::rebuild(const state::Coords& q, std::size_t n, const scene::Box& 
   for (std::size_t i = 0; i < n; ++i) {
     const auto column = std::min(columns_ - 1, static_cast<std::size_t>(box.wrap(p.x[i]) / width_));
     const auto row = std::min(rows_ - 1, static_cast<std::size_t>((p.y[i] - y_lo) / height_));
-    cell_[i] = static_cast<std::uint32_t>(row * columns_ + column);
+    cell_[i] = static_cast<std::uint32_t>(index_of(column, row));
     ++start_[cell_[i]];
   }
   // Counting sort: start_[c] first becomes the end of cell c, then walks back to its begin
@@ -80,7 +81,8 @@ void CellList::rebuild(const state::Coords& q, std::size_t n, const scene::Box& 
 }
 
 std::size_t CellList::forward_cells(std::size_t cell, std::array<std::size_t, 8>& out) const noexcept {
-  const std::size_t column = cell % columns_, row = cell / columns_;
+  const std::size_t column = column_major_ ? cell / rows_ : cell % columns_;
+  const std::size_t row = column_major_ ? cell % rows_ : cell / columns_;
   std::array<std::size_t, 3> cols{column, 0, 0};
   std::size_t n_cols = 1;
   if (columns_ >= 2) cols[n_cols++] = (column + 1) % columns_;
@@ -90,7 +92,7 @@ std::size_t CellList::forward_cells(std::size_t cell, std::array<std::size_t, 8>
   const std::size_t row_first = row == 0 ? 0 : row - 1, row_last = std::min(rows_ - 1, row + 1);
   for (std::size_t r = row_first; r <= row_last; ++r) {
     for (std::size_t k = 0; k < n_cols; ++k) {
-      const std::size_t other = r * columns_ + cols[k];
+      const std::size_t other = index_of(cols[k], r);
       if (other > cell) out[count++] = other;
     }
   }

@@ -181,43 +181,44 @@ bool VerletList::stale_at(const state::Coords& q, const state::Coords* v, double
   const std::size_t n = grain_count_built_;
   const auto now = state::components(q, n);
   const auto then = state::components(q_built_, n);
-  // Written without an early exit and without a branch or libm call (Box::abs_dx_near): one
-  // pass over 2N doubles at a few instructions each (GCC 12 does not vectorise it: "no vectype"
-  // for the loads, with or without spans); !(d² <= limit²) also catches NaN. A grain whose x
-  // moved by 3Lx/2 or more since the build (never in a run: q is wrapped only at a rebuild,
-  // when q_built_ is taken; only a caller's wrapped or shifted copy) sends the whole check to
-  // the exact minimum image (Box::dx) instead. On the calling thread even with a team: another
-  // core reading q and v, just written by the stepper, costs the next loops more than it saves.
+  // Two passes at most. The first takes the plain difference for the x displacement, with no
+  // minimum image: while a grain has moved less than the limit (< Lx/2) that difference is
+  // what Box::dx returns, bit for bit, so when no grain reads as far the answer is exact; it
+  // is one pass over 2N doubles at a few instructions and no branch each. If some grain reads
+  // as far (about once per list life, or a grain whose x was wrapped or shifted since the
+  // build: never in a run, where q is wrapped only at a rebuild, when q_built_ is taken) the
+  // check is made again with Box::dx. No early exit; !(d² <= limit²) also catches NaN. On the
+  // calling thread even with a team: another core reading q and v, just written by the
+  // stepper, costs the next loops more than it saves.
   const double Lx = box_.Lx;
   const double *x = now.x.data(), *y = now.y.data(), *x0 = then.x.data(), *y0 = then.y.data();
   const double* vx = v != nullptr ? v->data() : nullptr;
   const double* vy = v != nullptr ? v->data() + n : nullptr;
-  // kNear: Box::abs_dx_near (exact below 3Lx/2); otherwise |Box::dx|.
-  const auto moved_far_with = [&]<bool kNear>() {
-    std::uint64_t moved_far = 0;  // as wide as a double: one vector type in the loop
-    const auto abs_dx = [Lx, this](double a, double b) {
-      if constexpr (kNear) {
-        return scene::Box{Lx}.abs_dx_near(a, b);
+  // kPlain: x_i − x_i,built; otherwise Box::dx.
+  const auto moved_far_with = [&]<bool kPlain>() {
+    std::uint64_t moved_far = 0;
+    const auto dx = [this](double a, double b) {
+      if constexpr (kPlain) {
+        return a - b;
       } else {
-        return std::abs(box_.dx(a, b));
+        return box_.dx(a, b);
       }
     };
     if (v == nullptr) {
       for (std::size_t i = 0; i < n; ++i) {
-        const double d_x = abs_dx(x[i], x0[i]);
+        const double d_x = dx(x[i], x0[i]);
         const double d_y = y[i] - y0[i];
         moved_far |= static_cast<std::uint64_t>(!(d_x * d_x + d_y * d_y <= limit2));
       }
     } else {
       for (std::size_t i = 0; i < n; ++i) {
-        const double d_x = abs_dx(x[i] + vx[i] * dt, x0[i]);
+        const double d_x = dx(x[i] + vx[i] * dt, x0[i]);
         const double d_y = y[i] + vy[i] * dt - y0[i];
         moved_far |= static_cast<std::uint64_t>(!(d_x * d_x + d_y * d_y <= limit2));
       }
     }
     return moved_far != 0;
   };
-  // abs_dx_near reads a far grain as |d_x| ≥ Lx/2 > limit: its "no" is exact.
   if (limit < 0.5 * Lx && !moved_far_with.template operator()<true>()) return false;
   return moved_far_with.template operator()<false>();
 }

@@ -73,10 +73,9 @@ TEST(Box, MinimumImageIsTheNearestImage) {
 
 TEST(Box, DisplacementIsBitwiseTheIeeeRemainderWithoutCallingIt) {
   // dx replaces remainder(d, Lx) by sign(d)·(|d| − Lx) for Lx/2 < |d| < 3Lx/2 (exact by
-  // Sterbenz), and the staleness check uses abs_dx_near, its magnitude without a branch: the
-  // results of every run depend on these bits, so they are compared as bits, across the
-  // edges of that range (±Lx/2, ±3Lx/2, their neighbours) and at random, for the paper's Lx
-  // and the widest tiled bench box.
+  // Sterbenz): the results of every run depend on these bits, so they are compared as bits,
+  // across the edges of that range (±Lx/2, ±3Lx/2, their neighbours) and at random, for the
+  // paper's Lx and the widest tiled bench box.
   for (const double Lx : {60.0, 15.0, 15000.0}) {
     const sc::Box box{Lx};
     const auto reference = [Lx](double d) { return std::abs(d) > 0.5 * Lx ? std::remainder(d, Lx) : d; };
@@ -92,12 +91,6 @@ TEST(Box, DisplacementIsBitwiseTheIeeeRemainderWithoutCallingIt) {
     for (const double x : d) {
       const double want = reference(x), got = box.dx(x, 0.0);
       ASSERT_EQ(std::memcmp(&want, &got, sizeof want), 0) << "Lx " << Lx << ", d " << x << ": " << got << " vs " << want;
-      if (std::abs(x) < 1.5 * Lx) {
-        const double want_size = std::abs(want), near = box.abs_dx_near(x, 0.0);
-        ASSERT_EQ(std::memcmp(&want_size, &near, sizeof near), 0) << "abs_dx_near, Lx " << Lx << ", d " << x;
-      } else {
-        ASSERT_GE(box.abs_dx_near(x, 0.0), 0.5 * Lx) << "abs_dx_near must not read a far d as near: " << x;
-      }
     }
   }
 }
@@ -225,6 +218,7 @@ struct Case {
 const Case kCases[] = {
     {2000, 60.0, 0.3, 35}, {1000, 17.0, 0.4, 9}, {500, 5.0, 0.3, 2},
     {500, 3.5, 0.3, 2},    {400, 4.0, 2.0, 1},   {600, 9.0, 0.0, 6},
+    {1500, 200.0, 0.3, 117},  // wider than tall: cells numbered column by column (cell_of)
 };
 
 TEST(VerletList, MatchesAllPairsOnDenseBinaryPackings) {
@@ -247,12 +241,15 @@ TEST(VerletList, MatchesAllPairsOnDenseBinaryPackings) {
 }
 
 TEST(CellList, CandidatesCoverEveryPairOnceAndNoGrainWithItself) {
+  std::size_t column_major = 0;
   for (const Case& c : kCases) {
     const Scene s = random_scene(11, c.n, c.Lx);
     const double range = 1.4 + c.skin;
     nb::CellList cells;
     cells.rebuild(s.q, s.grains.size(), s.box, range);
     ASSERT_EQ(cells.columns(), c.columns);
+    EXPECT_EQ(cells.column_major(), cells.columns() > cells.rows()) << "Lx = " << c.Lx;
+    column_major += cells.column_major() ? 1 : 0;
     EXPECT_GE(cells.cell_width(), range);
     EXPECT_GE(cells.cell_height(), range);
     std::vector<std::uint32_t> seen_in_cells;
@@ -275,6 +272,7 @@ TEST(CellList, CandidatesCoverEveryPairOnceAndNoGrainWithItself) {
     EXPECT_TRUE(std::includes(candidates.begin(), candidates.end(), within.begin(), within.end()))
         << "Lx = " << c.Lx;
   }
+  EXPECT_GT(column_major, 0u) << "no case exercised the column-by-column numbering";
 }
 
 TEST(VerletList, FindsHandPlacedPairsAcrossThePeriodicBoundary) {

@@ -31,8 +31,14 @@ class CellList {
   [[nodiscard]] std::size_t cell_count() const noexcept { return columns_ * rows_; }
   [[nodiscard]] double cell_width() const noexcept { return width_; }    // [σ1]
   [[nodiscard]] double cell_height() const noexcept { return height_; }  // [σ1]
-  /// Cell index = row·columns() + column.
+  /// Cell index: along the shorter side first. row·columns() + column when columns() ≤ rows()
+  /// (the paper's box, 35 × 55 cells), column·rows() + row in a wider box. The cells are walked
+  /// in index order, and so are the pairs of the Verlet list and of the force loop: a sweep
+  /// along the shorter side keeps the grains of about three short lines of cells in cache. In
+  /// the tiled 10⁶-grain bench box (8800 × 55 cells, grain indices following x tile by tile)
+  /// row order cost about twice as much per grain-step (docs/performance.md, "Scaling").
   [[nodiscard]] std::size_t cell_of(std::size_t grain) const noexcept { return cell_[grain]; }
+  [[nodiscard]] bool column_major() const noexcept { return column_major_; }
 
   /// The grains of one cell, in ascending index order.
   [[nodiscard]] std::span<const std::uint32_t> grains_in(std::size_t cell) const noexcept {
@@ -72,7 +78,12 @@ class CellList {
   }
 
  private:
+  [[nodiscard]] std::size_t index_of(std::size_t column, std::size_t row) const noexcept {
+    return column_major_ ? column * rows_ + row : row * columns_ + column;
+  }
+
   std::size_t columns_ = 0, rows_ = 0;
+  bool column_major_ = false;  // see cell_of
   double width_ = 0.0, height_ = 0.0;  // [σ1]
   std::vector<std::uint32_t> start_;   // cell c holds order_[start_[c] .. start_[c+1])
   std::vector<std::uint32_t> order_;   // grain indices sorted by cell

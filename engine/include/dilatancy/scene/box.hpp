@@ -17,8 +17,7 @@ struct Box {
   /// IEEE remainder of the difference by Lx, which is exact, so the only rounding is the one in
   /// x_i − x_j itself. A tie |d| = Lx/2 is returned unchanged (both images are equally near).
   /// For Lx/2 < |d| < 3Lx/2 the remainder is d ∓ Lx, and that subtraction is exact (Sterbenz:
-  /// Lx/2 ≤ |d| ≤ 2Lx), so it is computed without libm, as a select the compiler can make
-  /// branch-free: the grain pairs (positions wrapped at each list rebuild) never leave that
+  /// Lx/2 ≤ |d| ≤ 2Lx), so it is computed without libm, as a select: the grain pairs (positions wrapped at each list rebuild) never leave that
   /// range, only the piston's (X = U·t is never wrapped) reach the libm call.
   [[nodiscard]] double dx(double x_i, double x_j) const noexcept {
     const double d = x_i - x_j;
@@ -26,13 +25,6 @@ struct Box {
     if (size < 1.5 * Lx) [[likely]]
       return near_image(d, size);
     return std::remainder(d, Lx);
-  }
-
-  /// |dx| for displacements known to be below 3Lx/2 (e.g. between two wrapped positions): the
-  /// same bits there, as min(|d|, ||d| − Lx|) (no branch, no libm call). Beyond that range it is ≥ Lx/2, never a false small distance; NaN stays NaN.
-  [[nodiscard]] double abs_dx_near(double x_i, double x_j) const noexcept {
-    const double size = std::abs(x_i - x_j), other = std::abs(size - Lx);
-    return other < size ? other : size;
   }
 
  private:
@@ -43,7 +35,6 @@ struct Box {
   }
 
  public:
-
   /// x mapped into [0, Lx) for every finite x. fmod is exact; adding Lx to a tiny negative
   /// remainder can round to Lx itself, which is the point 0 on the circle. NaN stays NaN.
   [[nodiscard]] double wrap(double x) const noexcept {
