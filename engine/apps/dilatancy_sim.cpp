@@ -55,11 +55,14 @@ commands:
         --json / --quiet          the summary as one JSON object / no progress on stderr
         under mpirun (OMPI_COMM_WORLD_RANK/SIZE, PMI_RANK/SIZE) rank r of n runs rows r, r+n, ...
   bench [--json] [--steps S] [--warmup W] [--cache DIR] [--case NAME] [--set ...]
-        [--threads T1,T2,...] [--repeat R]
+        [--threads T1,T2,...] [--repeat R] [--grain-steps G]
         steps/s and ns per grain-step of the sheared scene, with the breakdown (cases
         n4000_hooke n4000_hertz n1000_hooke n16000_hooke; prepared packings are kept in DIR,
         default build/bench-cache; see docs/performance.md). --threads: time each count
-        (default 1), alternating, R rounds on one trajectory, with the ratios to the first
+        (default 1), alternating, R rounds on one trajectory, with the ratios to the first.
+        Scaling cases, run when named: n16000_tiled n64000_tiled n256000_tiled
+        n1000000_tiled (the N = 4000 case tiled along x; with their peak memory).
+        --grain-steps: time G/N steps per case instead of each case's default
   damping-study [--json] [--quick] [--out DIR] [--set ...]
         damping-dominated scenes (gamma' = 2e4, 1e5): ARKODE IMEX (damping implicit, GMRES)
         against the half-step Verlet sub-stepped, error against cost; writes
@@ -197,6 +200,7 @@ int bench(core::CommandLine& cl) {
     throw core::ConfigError(std::string(flag) + " " + *text + ": expected an integer >= 0");
   };
   b.steps = integer("--steps", 0);
+  b.grain_steps = integer("--grain-steps", 0);
   b.warmup = integer("--warmup", b.warmup);
   b.repeat = integer("--repeat", b.repeat);
   // --threads 1,2 or --threads 1 --threads 2: the counts timed side by side.
@@ -222,7 +226,7 @@ int bench(core::CommandLine& cl) {
   b.only = cl.take_all("--case");
   b.overrides = cl.take_all("--set");
   cl.require_all_consumed(
-      {"--json", "--steps", "--warmup", "--repeat", "--threads", "--cache", "--case", "--set", "--help"});
+      {"--json", "--steps", "--grain-steps", "--warmup", "--repeat", "--threads", "--cache", "--case", "--set", "--help"});
   b.log = [](const std::string& line) { std::cerr << "bench: " << line << std::endl; };
   const std::vector<dynamics::BenchResult> results = dynamics::run_bench(b);
   std::cout << (json ? dynamics::bench_json(results) : dynamics::bench_table(results)) << std::flush;

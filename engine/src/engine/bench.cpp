@@ -4,9 +4,15 @@
 #include <boost/numeric/odeint/stepper/velocity_verlet.hpp>
 #include <chrono>
 #include <cmath>
+#include <sys/resource.h>
+
 #include <cstdio>
 #include <ctime>
+#include <fstream>
+#include <memory>
 #include <optional>
+#include <string_view>
+#include <utility>
 #include <variant>
 
 #include "dilatancy/contact/any_law.hpp"
@@ -91,24 +97,45 @@ class BenchRun {
 
     std::vector<std::int64_t> counts = options_.threads;
     if (counts.empty()) counts.push_back(scene_.integrator.threads);
-    Simulation<Law, Stepper, StepTiming> sim(geometry, law_, dt, scene_.integrator.skin, q, v);
-    sim.set_threads(static_cast<std::size_t>(counts.front()));
+    auto sim = std::make_unique<Sim>(geometry, law_, dt, scene_.integrator.skin, q, v);
     sample_every_ = std::max<std::int64_t>(1, std::llround(scene_.run.sample_dt / dt));
-    observe::ProfileAccumulator profiles(scene_.run.profile_bins, profile_top(geometry, sim.positions()),
-                                         geometry.box.Lx);
-    sim.rebuild_neighbors();
-    energy0_ = observe::energies(sim.positions(), sim.velocities(), sim.geometry(), law_, sim.neighbors()).total();
     rest_height_ = rest_height;
+    start(*sim, static_cast<std::size_t>(counts.front()));
 
     const std::int64_t warmup = std::max<std::int64_t>(0, options_.warmup);
-    const std::int64_t steps = options_.steps > 0 ? options_.steps : spec_.steps;
+    const std::int64_t tiles = std::max<std::int64_t>(1, spec_.tiles);
+    const std::int64_t timed_n = static_cast<std::int64_t>(n) * tiles;
+    const std::int64_t steps = options_.steps > 0         ? options_.steps
+                               : options_.grain_steps > 0 ? std::max<std::int64_t>(1, options_.grain_steps / timed_n)
+                                                          : spec_.steps;
     const std::int64_t rounds = std::max<std::int64_t>(1, options_.repeat);
     log(spec_.name + ": warm-up " + std::to_string(warmup) + " steps, then " + std::to_string(rounds) +
         " round(s) of " + std::to_string(steps) + " timed steps per thread count");
     const auto warm_start = clock::now();
-    run_steps(sim, profiles, warmup);
-    r.warmup_seconds = seconds_since(warm_start);
+    run_steps(*sim, warmup);
     r.warmup = warmup;
+
+    if (tiles > 1) {
+      // Only the small case's state is kept while the memory baseline is read.
+      SceneGeometry base = sim->geometry();
+      state::Coords base_q = sim->positions(), base_v = sim->velocities();
+      sim.reset();
+      reset_peak_memory();
+      r.memory_baseline_bytes = resident_memory().current;
+      r.tiles = tiles;
+      log(spec_.name + ": tiled " + std::to_string(tiles) + " times: " + std::to_string(timed_n) + " grains, Lx = " +
+          format_double(base.box.Lx * static_cast<double>(tiles)) + "; warm-up " + std::to_string(kTiledWarmup) +
+          " steps");
+      Tiled tiled = tile(base, base_q, base_v, static_cast<std::size_t>(tiles));
+      sim = std::make_unique<Sim>(std::move(tiled.geometry), law_, dt, scene_.integrator.skin, std::move(tiled.q),
+                                  std::move(tiled.v));
+      start(*sim, static_cast<std::size_t>(counts.front()));
+      run_steps(*sim, kTiledWarmup);
+      r.N = timed_n;
+      r.Lx = sim->geometry().box.Lx;
+      r.warmup += kTiledWarmup;
+    }
+    r.warmup_seconds = seconds_since(warm_start);
 
     std::vector<BenchResult> results;
     for (std::int64_t round = 0; round < rounds; ++round) {
@@ -116,12 +143,21 @@ class BenchRun {
       std::vector<std::int64_t> order = counts;
       if (round % 2 == 1) std::reverse(order.begin(), order.end());
       for (const std::int64_t threads : order) {
-        sim.set_threads(static_cast<std::size_t>(threads));
+        sim->set_threads(static_cast<std::size_t>(threads));
         BenchResult timed = r;
         timed.threads = static_cast<int>(threads);
         timed.round = round;
-        measure(sim, profiles, steps, timed);
+        measure(*sim, steps, timed);
         results.push_back(std::move(timed));
+      }
+    }
+    if (tiles > 1) {
+      const ResidentMemory after = resident_memory();
+      for (auto& x : results) {
+        x.memory_peak_bytes = after.peak;
+        x.bytes_per_grain = after.peak > 0 && x.memory_baseline_bytes > 0
+                                ? static_cast<double>(after.peak - x.memory_baseline_bytes) / static_cast<double>(timed_n)
+                                : 0.0;
       }
     }
     return results;
@@ -130,14 +166,73 @@ class BenchRun {
  private:
   using Sim = Simulation<Law, Stepper, StepTiming>;
 
-  /// The timed loop, out of line so that a profiler can be told to collect only inside it
-  /// (valgrind --tool=callgrind --collect-atstart=no --toggle-collect='*timed_steps*').
-  [[gnu::noinline]] void timed_steps(Sim& sim, observe::ProfileAccumulator& profiles, std::int64_t steps) {
-    run_steps(sim, profiles, steps);
+  /// The state of a run's shear phase at its start: lists, profiles, the energy reference.
+  void start(Sim& sim, std::size_t threads) {
+    sim.set_threads(threads);
+    const SceneGeometry& g = sim.geometry();
+    profiles_.emplace(scene_.run.profile_bins, profile_top(g, sim.positions()), g.box.Lx);
+    sim.rebuild_neighbors();
+    energy0_ = observe::energies(sim.positions(), sim.velocities(), g, law_, sim.neighbors()).total();
   }
 
+  struct Tiled {
+    SceneGeometry geometry;
+    state::Coords q, v;
+  };
+  /// `copies` copies of (g, q, v) side by side along x (see BenchCaseSpec): grain c·n + i is
+  /// grain i moved by c·Lx, the wall disks likewise; the piston keeps its (X, Y) and velocity
+  /// (its disks are tiled), its mass and load grow by `copies`.
+  static Tiled tile(const SceneGeometry& g, const state::Coords& q, const state::Coords& v, std::size_t copies) {
+    const std::size_t n = g.grain_count();
+    const double Lx = g.box.Lx;
+    Tiled t;
+    SceneGeometry& out = t.geometry;
+    out = g;
+    out.box = scene::Box{Lx * static_cast<double>(copies)};
+    out.piston_mass = g.piston_mass * static_cast<double>(copies);
+    out.piston_load = g.piston_load * static_cast<double>(copies);
+    out.grains.radius.clear();
+    out.grains.species.clear();
+    for (scene::WallRow* row : {&out.bottom, &out.top}) {
+      row->x.clear();
+      row->radius.clear();
+    }
+    for (std::size_t c = 0; c < copies; ++c) {
+      const double shift = Lx * static_cast<double>(c);
+      out.grains.radius.insert(out.grains.radius.end(), g.grains.radius.begin(), g.grains.radius.end());
+      out.grains.species.insert(out.grains.species.end(), g.grains.species.begin(), g.grains.species.end());
+      for (const auto& [from, to] : {std::pair{&g.bottom, &out.bottom}, std::pair{&g.top, &out.top}}) {
+        for (const double x : from->x) to->x.push_back(x + shift);  // ascending, as a row must be
+        to->radius.insert(to->radius.end(), from->radius.begin(), from->radius.end());
+      }
+    }
+    const std::size_t m = n * copies;
+    t.q.assign(out.state_size(), 0.0);
+    t.v.assign(out.state_size(), 0.0);
+    for (std::size_t c = 0; c < copies; ++c) {
+      const double shift = Lx * static_cast<double>(c);
+      for (std::size_t i = 0; i < n; ++i) {
+        t.q[c * n + i] = q[i] + shift;
+        t.q[m + c * n + i] = q[n + i];
+        t.v[c * n + i] = v[i];
+        t.v[m + c * n + i] = v[n + i];
+      }
+    }
+    if (g.has_piston()) {
+      for (std::size_t k = 0; k < 2; ++k) {
+        t.q[out.piston_x_index() + k] = q[g.piston_x_index() + k];
+        t.v[out.piston_x_index() + k] = v[g.piston_x_index() + k];
+      }
+    }
+    return t;
+  }
+
+  /// The timed loop, out of line so that a profiler can be told to collect only inside it
+  /// (valgrind --tool=callgrind --collect-atstart=no --toggle-collect='*timed_steps*').
+  [[gnu::noinline]] void timed_steps(Sim& sim, std::int64_t steps) { run_steps(sim, steps); }
+
   /// Times `steps` steps from the current state and fills r's figures.
-  void measure(Sim& sim, observe::ProfileAccumulator& profiles, std::int64_t steps, BenchResult& r) {
+  void measure(Sim& sim, std::int64_t steps, BenchResult& r) {
     const std::size_t n = sim.geometry().grain_count();
     sim.timing().reset();
     observables_seconds_ = 0.0;
@@ -145,7 +240,7 @@ class BenchRun {
     const std::uint64_t rebuilds_before = sim.neighbors().rebuild_count();
     const std::clock_t cpu_start = std::clock();
     const auto start = clock::now();
-    timed_steps(sim, profiles, steps);
+    timed_steps(sim, steps);
     const double total = seconds_since(start);
     const double cpu = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
     // Process CPU time: with T threads up to T per wall second; shown per thread.
@@ -175,7 +270,7 @@ class BenchRun {
     b.other = total - (b.forces + b.neighbor_check + b.neighbor_rebuild + b.integration + b.observables);
   }
 
-  void run_steps(Sim& sim, observe::ProfileAccumulator& profiles, std::int64_t steps) {
+  void run_steps(Sim& sim, std::int64_t steps) {
     const std::size_t n = sim.geometry().grain_count();
     for (std::int64_t k = 0; k < steps; ++k) {
       sim.step();
@@ -191,7 +286,7 @@ class BenchRun {
       delta_sum_ += Y - rest_height_;
       residual_ = e.total() - energy0_ - sim.account().net_input();
       last_contacts_ = e.contacts;
-      if (sim.time() >= scene_.run.profile_start) profiles.add(sim.positions(), sim.velocities(), g);
+      if (sim.time() >= scene_.run.profile_start) profiles_->add(sim.positions(), sim.velocities(), g);
       observables_seconds_ += seconds_since(start);
       ++samples_;
     }
@@ -220,6 +315,7 @@ class BenchRun {
   const BenchCaseSpec& spec_;
   const BenchOptions& options_;
   Law law_;
+  std::optional<observe::ProfileAccumulator> profiles_;
   std::int64_t sample_every_ = 100;
   double energy0_ = 0.0, rest_height_ = 0.0;
   double observables_seconds_ = 0.0;
@@ -229,6 +325,32 @@ class BenchRun {
 };
 
 }  // namespace
+
+ResidentMemory resident_memory() {
+  ResidentMemory m;
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  const auto kilobytes = [&](std::string_view key) -> std::optional<std::int64_t> {
+    if (line.rfind(key, 0) != 0) return std::nullopt;
+    return std::stoll(line.substr(key.size())) * 1024;
+  };
+  while (std::getline(status, line)) {
+    if (const auto rss = kilobytes("VmRSS:")) m.current = *rss;
+    if (const auto hwm = kilobytes("VmHWM:")) m.peak = *hwm;
+  }
+  if (m.peak < 0) {  // no /proc: the process's peak, never reset
+    rusage usage{};
+    if (getrusage(RUSAGE_SELF, &usage) == 0) m.peak = static_cast<std::int64_t>(usage.ru_maxrss) * 1024;
+  }
+  return m;
+}
+
+bool reset_peak_memory() {
+  std::ofstream clear("/proc/self/clear_refs");
+  clear << "5";  // proc(5): "reset the peak resident set size (VmHWM) to the current one"
+  clear.flush();
+  return static_cast<bool>(clear);
+}
 
 std::vector<BenchCaseSpec> default_bench_cases() {
   // Timed steps: ~5 s each on one idle core of the 2-core VM of docs/performance.md.
@@ -240,8 +362,19 @@ std::vector<BenchCaseSpec> default_bench_cases() {
   };
 }
 
+std::vector<BenchCaseSpec> scale_bench_cases() {
+  // N = 4000 (Lx = 60) tiled; timed steps: 2.4e8 grain-steps, as n4000_hooke's default.
+  std::vector<BenchCaseSpec> cases;
+  for (const std::int64_t tiles : {4, 16, 64, 250}) {
+    const std::int64_t n = 4000 * tiles;
+    cases.push_back({"n" + std::to_string(n) + "_tiled", 4000, 60.0, "hooke", 240000000 / n, tiles});
+  }
+  return cases;
+}
+
 std::vector<BenchResult> run_bench(const BenchOptions& options) {
-  const std::vector<BenchCaseSpec> all = default_bench_cases();
+  std::vector<BenchCaseSpec> all = default_bench_cases();
+  for (auto& c : scale_bench_cases()) all.push_back(std::move(c));
   std::vector<BenchCaseSpec> cases;
   for (const auto& name : options.only) {
     const auto it = std::find_if(all.begin(), all.end(), [&](const BenchCaseSpec& c) { return c.name == name; });
@@ -252,9 +385,10 @@ std::vector<BenchResult> run_bench(const BenchOptions& options) {
     }
     cases.push_back(*it);
   }
-  if (options.only.empty()) cases = all;
+  if (options.only.empty()) cases = default_bench_cases();
   if (options.steps < 0) throw core::ConfigError("bench: --steps must be >= 0");
   if (options.warmup < 0) throw core::ConfigError("bench: --warmup must be >= 0");
+  if (options.grain_steps < 0) throw core::ConfigError("bench: --grain-steps must be >= 0");
   if (options.repeat < 1) throw core::ConfigError("bench: --repeat " + std::to_string(options.repeat) +
                                                   ": expected an integer >= 1");
   for (const std::int64_t t : options.threads)
@@ -348,7 +482,9 @@ std::string bench_json(const std::vector<BenchResult>& results) {
     j.field("integration", t.integration / total).field("observables", t.observables / total);
     j.field("other", t.other / total).end_object();
     j.field("prepared_file", r.prepared_file.string()).field("prepared_reused", r.prepared_reused);
-    j.field("round", r.round);
+    j.field("round", r.round).field("tiles", r.tiles);
+    j.field("memory_baseline_bytes", r.memory_baseline_bytes).field("memory_peak_bytes", r.memory_peak_bytes);
+    j.field("bytes_per_grain", r.bytes_per_grain);
     j.end_object();
   }
   j.end_array().key("speedups").begin_array();
@@ -387,6 +523,18 @@ std::string bench_table(const std::vector<BenchResult>& results) {
       "# samples (every run.sample_dt: finite check, energies, profiles); other: the loop, clock reads;\n"
       "# pairs/N: Verlet-list pairs (grain-grain + grain-wall) per grain at the end; cpu%: CPU time\n"
       "# over wall time of the timed steps, per thread (below 100: descheduled by other load)\n";
+  bool memory_header = false;
+  for (const auto& r : results) {
+    if (r.tiles <= 1 || r.round != 0 || r.threads != results.front().threads) continue;
+    if (!memory_header) {
+      out += "# memory of the tiled cases: resident before tiling (baseline), peak from there to the end\n";
+      memory_header = true;
+    }
+    std::snprintf(line, sizeof line, "%-15s N %8lld  baseline %8.1f MB  peak %8.1f MB  (peak - baseline)/N %6.1f bytes per grain\n",
+                  r.name.c_str(), static_cast<long long>(r.N), static_cast<double>(r.memory_baseline_bytes) / 1e6,
+                  static_cast<double>(r.memory_peak_bytes) / 1e6, r.bytes_per_grain);
+    out += line;
+  }
   const std::vector<BenchSpeedup> speedups = bench_speedups(results);
   bool several = false;
   for (const auto& s : speedups) several = several || s.threads != speedups.front().threads;

@@ -21,20 +21,37 @@
 namespace dilatancy::dynamics {
 
 /// One case: the default scene with grains.N, box.Lx and contact.law replaced.
+///
+/// A tiled case (tiles > 1, the scaling cases) is the (N, Lx) case warmed up and then copied
+/// `tiles` times side by side along x, walls included, into a box tiles·Lx wide: the same
+/// packing in the same developed shear state, tiles·N grains, without preparing them (a
+/// preparation of 10⁶ grains would take hours). The piston's mass and load grow with its
+/// length, so each column sees the same piston. Its own warm-up is kTiledWarmup steps; its
+/// peak resident memory is measured (BenchResult::memory_*).
 struct BenchCaseSpec {
   std::string name;          // e.g. "n4000_hooke"
   std::int64_t N = 4000;
   double Lx = 60.0;          // [σ1]; N/Lx fixed, so every case has the same column height
   std::string law = "hooke";
   std::int64_t steps = 0;    // default timed steps (a few seconds on one core)
+  std::int64_t tiles = 1;    // > 1: copies of the warmed-up (N, Lx) case along x
 };
+
+/// Steps a tiled case runs after tiling, before it is timed (list builds settle).
+inline constexpr std::int64_t kTiledWarmup = 100;
 
 /// The default cases, in order: the first is the sheared N = 4000 Hookean scene at U = 14,
 /// γ' = 10, the reference case.
 [[nodiscard]] std::vector<BenchCaseSpec> default_bench_cases();
+/// The scaling cases, run only when named (--case): the N = 4000 case tiled to 16,000,
+/// 64,000, 256,000 and 10⁶ grains (n16000_tiled … n1000000_tiled), each timed for about
+/// 2.4·10⁸ grain-steps, as n4000_hooke and n1000_hooke are.
+[[nodiscard]] std::vector<BenchCaseSpec> scale_bench_cases();
 
 struct BenchOptions {
   std::int64_t steps = 0;        // timed steps per case; 0: each case's default
+  /// Timed grain-steps per case when steps is 0: steps = grain_steps / N (0: the defaults).
+  std::int64_t grain_steps = 0;
   std::int64_t warmup = 20000;   // untimed steps before (t = 2, as scripts/bench-lammps)
   std::filesystem::path cache;   // prepared packings (empty: build/bench-cache)
   std::vector<std::string> only; // case names to run (empty: all)
@@ -76,7 +93,23 @@ struct BenchResult {
   bool prepared_reused = false;
   double prepare_seconds = 0.0;  // preparation (or reading it back)
   double warmup_seconds = 0.0;
+  std::int64_t tiles = 1;
+  /// Tiled cases only (0 otherwise): resident memory of the process just before tiling
+  /// (VmRSS), and its peak from there to the end of the case's timed steps (VmHWM, reset
+  /// before tiling) [bytes]; (peak − baseline)/N is what the case's grains cost.
+  std::int64_t memory_baseline_bytes = 0, memory_peak_bytes = 0;
+  double bytes_per_grain = 0.0;
 };
+
+/// Resident memory of this process [bytes], from /proc/self/status: now (VmRSS) and the peak
+/// since the last reset_peak_memory() (VmHWM); without /proc, peak is getrusage's ru_maxrss
+/// (the process's peak) and current −1.
+struct ResidentMemory {
+  std::int64_t current = -1, peak = -1;
+};
+[[nodiscard]] ResidentMemory resident_memory();
+/// Sets the peak (VmHWM) to the current resident size (Linux ≥ 4.0); false if it could not.
+bool reset_peak_memory();
 
 /// Runs the cases in order: one result per case, round and thread count, in the order timed.
 /// Throws core::ConfigError for an unknown case name or bad option.
@@ -97,7 +130,8 @@ struct BenchSpeedup {
 /// "ns_per_grain_step", "cpu_use", "Lx", "steps", "warmup", "seconds", "samples", "rebuilds",
 /// "contacts_per_grain", "listed_pairs_per_grain", "fractions": {"forces", "neighbor_check",
 /// "neighbor_rebuild", "integration", "observables", "other"}, "prepared_file",
-/// "prepared_reused", "round"}, …], "speedups": [{"name", "threads", "median_steps_per_second",
+/// "prepared_reused", "round", "tiles", "memory_baseline_bytes", "memory_peak_bytes",
+/// "bytes_per_grain"}, …], "speedups": [{"name", "threads", "median_steps_per_second",
 /// "ratio", "round_ratios"}, …]}, the fractions of the timed wall time summing to 1.
 [[nodiscard]] std::string bench_json(const std::vector<BenchResult>& results);
 /// The same as a table, one line per case, with the breakdown in percent.
