@@ -18,6 +18,8 @@ expect_error "too many threads" "--set integrator.threads = 65: expected an inte
   run --set integrator.threads=65 --out x.h5
 expect_error "bench --threads 0" "--threads 0: expected an integer in [1, 64]" bench --threads 0
 expect_error "bench --threads not a number" "--threads 1,x: expected integers" bench --threads 1,x
+expect_error "bench --grain-steps not a number" "--grain-steps x: expected an integer >= 0" bench --grain-steps x
+expect_error "bench unknown case" "n1000000_tiled" bench --case n2_tiled
 
 # --- 1 and 2 threads, bit for bit -------------------------------------------------------------
 # The regression scene (N = 300, prepared, sheared at U = 14 for 2 time units, ~20000 steps).
