@@ -181,37 +181,46 @@ bool VerletList::stale_at(const state::Coords& q, const state::Coords* v, double
   const std::size_t n = grain_count_built_;
   const auto now = state::components(q, n);
   const auto then = state::components(q_built_, n);
-  // Written without an early exit: the loop is one pass over 2N doubles and stays branch-light;
-  // !(d² <= limit²) also catches NaN.
-  const auto moved_far = [&](std::size_t begin, std::size_t end) {
-    bool far = false;
+  // Two passes at most. The first takes the plain difference for the x displacement, with no
+  // minimum image: while a grain has moved less than the limit (< Lx/2) that difference is
+  // what Box::dx returns, bit for bit, so when no grain reads as far the answer is exact; it
+  // is one pass over 2N doubles at a few instructions and no branch each. If some grain reads
+  // as far (about once per list life, or a grain whose x was wrapped or shifted since the
+  // build: never in a run, where q is wrapped only at a rebuild, when q_built_ is taken) the
+  // check is made again with Box::dx. No early exit; !(d² <= limit²) also catches NaN. On the
+  // calling thread even with a team: another core reading q and v, just written by the
+  // stepper, costs the next loops more than it saves.
+  const double Lx = box_.Lx;
+  const double *x = now.x.data(), *y = now.y.data(), *x0 = then.x.data(), *y0 = then.y.data();
+  const double* vx = v != nullptr ? v->data() : nullptr;
+  const double* vy = v != nullptr ? v->data() + n : nullptr;
+  // kPlain: x_i − x_i,built; otherwise Box::dx.
+  const auto moved_far_with = [&]<bool kPlain>() {
+    std::uint64_t moved_far = 0;
+    const auto dx = [this](double a, double b) {
+      if constexpr (kPlain) {
+        return a - b;
+      } else {
+        return box_.dx(a, b);
+      }
+    };
     if (v == nullptr) {
-      for (std::size_t i = begin; i < end; ++i) {
-        const double dx = box_.dx(now.x[i], then.x[i]);
-        const double dy = now.y[i] - then.y[i];
-        far |= !(dx * dx + dy * dy <= limit2);
+      for (std::size_t i = 0; i < n; ++i) {
+        const double d_x = dx(x[i], x0[i]);
+        const double d_y = y[i] - y0[i];
+        moved_far |= static_cast<std::uint64_t>(!(d_x * d_x + d_y * d_y <= limit2));
       }
     } else {
-      const auto vel = state::components(*v, n);
-      for (std::size_t i = begin; i < end; ++i) {
-        const double dx = box_.dx(now.x[i] + vel.x[i] * dt, then.x[i]);
-        const double dy = now.y[i] + vel.y[i] * dt - then.y[i];
-        far |= !(dx * dx + dy * dy <= limit2);
+      for (std::size_t i = 0; i < n; ++i) {
+        const double d_x = dx(x[i] + vx[i] * dt, x0[i]);
+        const double d_y = y[i] + vy[i] * dt - y0[i];
+        moved_far |= static_cast<std::uint64_t>(!(d_x * d_x + d_y * d_y <= limit2));
       }
     }
-    return far;
+    return moved_far != 0;
   };
-  if (team_ == nullptr || team_->size() == 1) return moved_far(0, n);
-  // A yes/no per grain, OR-ed: the answer cannot depend on how the grains are cut.
-  const std::size_t chunks = team_->size();
-  chunk_moved_far_.assign(chunks, 0);
-  team_->run(chunks, [&](std::size_t chunk) {
-    const auto [begin, end] = parallel::ThreadTeam::chunk(n, chunk, chunks);
-    chunk_moved_far_[chunk] = moved_far(begin, end) ? 1 : 0;
-  });
-  for (const auto far : chunk_moved_far_)
-    if (far != 0) return true;
-  return false;
+  if (limit < 0.5 * Lx && !moved_far_with.template operator()<true>()) return false;
+  return moved_far_with.template operator()<false>();
 }
 
 }  // namespace dilatancy::neighbor

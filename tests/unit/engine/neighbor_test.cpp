@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 #include <random>
 #include <set>
@@ -68,6 +69,30 @@ TEST(Box, MinimumImageIsTheNearestImage) {
   EXPECT_NEAR(box.dx(0.3 + 3 * 60.0, 0.1), 0.2, 1e-12);
   EXPECT_NEAR(box.dx(0.1, 0.3 - 5 * 60.0), -0.2, 1e-12);
   EXPECT_NEAR(box.dx(1e6 + 0.25, 0.0), 0.25 + 1e6 - 60.0 * std::round(1e6 / 60.0), 1e-9);
+}
+
+TEST(Box, DisplacementIsBitwiseTheIeeeRemainderWithoutCallingIt) {
+  // dx replaces remainder(d, Lx) by sign(d)·(|d| − Lx) for Lx/2 < |d| < 3Lx/2 (exact by
+  // Sterbenz): the results of every run depend on these bits, so they are compared as bits,
+  // across the edges of that range (±Lx/2, ±3Lx/2, their neighbours) and at random, for the
+  // paper's Lx and the widest tiled bench box.
+  for (const double Lx : {60.0, 15.0, 15000.0}) {
+    const sc::Box box{Lx};
+    const auto reference = [Lx](double d) { return std::abs(d) > 0.5 * Lx ? std::remainder(d, Lx) : d; };
+    std::vector<double> d = {0.0, -0.0, 0.5 * Lx, -0.5 * Lx, 1.5 * Lx, -1.5 * Lx, Lx, -Lx, 2.0 * Lx, 1e6, -1e6};
+    for (const double edge : {0.5 * Lx, 1.5 * Lx, Lx})
+      for (const double sign : {1.0, -1.0}) {
+        d.push_back(std::nextafter(sign * edge, 0.0));
+        d.push_back(std::nextafter(sign * edge, sign * 1e300));
+      }
+    std::mt19937_64 rng(17);
+    std::uniform_real_distribution<double> u(-3.0 * Lx, 3.0 * Lx);
+    for (int t = 0; t < 20000; ++t) d.push_back(u(rng));
+    for (const double x : d) {
+      const double want = reference(x), got = box.dx(x, 0.0);
+      ASSERT_EQ(std::memcmp(&want, &got, sizeof want), 0) << "Lx " << Lx << ", d " << x << ": " << got << " vs " << want;
+    }
+  }
 }
 
 TEST(Box, WrapLandsInTheHalfOpenPeriod) {
@@ -193,6 +218,7 @@ struct Case {
 const Case kCases[] = {
     {2000, 60.0, 0.3, 35}, {1000, 17.0, 0.4, 9}, {500, 5.0, 0.3, 2},
     {500, 3.5, 0.3, 2},    {400, 4.0, 2.0, 1},   {600, 9.0, 0.0, 6},
+    {1500, 200.0, 0.3, 117},  // wider than tall: cells numbered column by column (cell_of)
 };
 
 TEST(VerletList, MatchesAllPairsOnDenseBinaryPackings) {
@@ -215,12 +241,15 @@ TEST(VerletList, MatchesAllPairsOnDenseBinaryPackings) {
 }
 
 TEST(CellList, CandidatesCoverEveryPairOnceAndNoGrainWithItself) {
+  std::size_t column_major = 0;
   for (const Case& c : kCases) {
     const Scene s = random_scene(11, c.n, c.Lx);
     const double range = 1.4 + c.skin;
     nb::CellList cells;
     cells.rebuild(s.q, s.grains.size(), s.box, range);
     ASSERT_EQ(cells.columns(), c.columns);
+    EXPECT_EQ(cells.column_major(), cells.columns() > cells.rows()) << "Lx = " << c.Lx;
+    column_major += cells.column_major() ? 1 : 0;
     EXPECT_GE(cells.cell_width(), range);
     EXPECT_GE(cells.cell_height(), range);
     std::vector<std::uint32_t> seen_in_cells;
@@ -243,6 +272,7 @@ TEST(CellList, CandidatesCoverEveryPairOnceAndNoGrainWithItself) {
     EXPECT_TRUE(std::includes(candidates.begin(), candidates.end(), within.begin(), within.end()))
         << "Lx = " << c.Lx;
   }
+  EXPECT_GT(column_major, 0u) << "no case exercised the column-by-column numbering";
 }
 
 TEST(VerletList, FindsHandPlacedPairsAcrossThePeriodicBoundary) {

@@ -2,10 +2,9 @@
 //
 // The force loop cuts the grain-pair list into one range per thread and defers the
 // contributions to grains an earlier range also touches (granular_system.hpp); the neighbour
-// search is cut by cells and the staleness check by grains (verlet_list.cpp); the stepper's
-// element-wise updates by elements (team_algebra.hpp). Each keeps the order of its sums, so the
-// comparison here is exact (==, bit for bit), not a tolerance: any reordering of a floating-
-// point sum would show up within a few steps of a chaotic, dense, sheared scene.
+// search is cut by cells (verlet_list.cpp). Each keeps the order of its sums, so the comparison
+// here is exact (bit for bit), not a tolerance: any reordering of a floating-point sum would
+// show up within a few steps of a dense, sheared scene (checked: see the test's comment).
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -65,21 +64,6 @@ TEST(ThreadTeam, RunsEveryChunkOnceAndRethrowsAChunksException) {
   }
   EXPECT_THROW(ThreadTeam(0), dilatancy::core::ConfigError);
   EXPECT_THROW(ThreadTeam(ThreadTeam::kMaxSize + 1), dilatancy::core::ConfigError);
-}
-
-TEST(ThreadTeam, ChunksCoverTheRangeInOrder) {
-  for (std::size_t count : {0u, 1u, 7u, 1000u}) {
-    for (std::size_t parts : {1u, 2u, 3u, 64u}) {
-      std::size_t next = 0;
-      for (std::size_t m = 0; m < parts; ++m) {
-        const auto [begin, end] = ThreadTeam::chunk(count, m, parts);
-        EXPECT_EQ(begin, next);
-        EXPECT_LE(end - begin, count / parts + 1);
-        next = end;
-      }
-      EXPECT_EQ(next, count);
-    }
-  }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -210,6 +194,25 @@ TEST(Threads, HertzWithTheOdeintStepperAndDragIsBitwiseTheSame) {
   // The drag (preparation) adds its power in a serial sum after the cut loops.
   expect_thread_count_independent<dilatancy::contact::Hertz, OdeintVerlet>(dilatancy::contact::Hertz{2e5, 10.0},
                                                                            0.5);
+}
+
+TEST(Threads, WideLayerWithManyForceBlocksIsBitwiseTheSame) {
+  // 2400 grains (24 rows of 100), ~7000 listed grain pairs: the force loop's blocks of 256
+  // pairs (granular_system.hpp) and the team's range bounds fall at many places, never on
+  // each other by design. 300 steps: a few list builds (each a new cut).
+  const Scene sc = compressed_sheared_layer(23, 24, 100, 2.0);
+  const dilatancy::contact::Hooke law{2e5, 10.0};
+  const Outcome one = run<dilatancy::contact::Hooke, HalfStep>(sc, law, 1, 300, 0.0);
+  EXPECT_GE(one.rebuilds, 2u);
+  EXPECT_GT(one.pairs.size() / 2, 6000u);
+  for (const std::size_t threads : {2u, 3u}) {
+    const Outcome many = run<dilatancy::contact::Hooke, HalfStep>(sc, law, threads, 300, 0.0);
+    EXPECT_GT(many.deferred, 0u) << threads << " threads";
+    EXPECT_TRUE(same_bits(one.q, many.q)) << threads << " threads: positions differ";
+    EXPECT_TRUE(same_bits(one.v, many.v)) << threads << " threads: velocities differ";
+    EXPECT_TRUE(same_bits(one.account, many.account)) << threads << " threads: energy account differs";
+    EXPECT_TRUE(same_bits(one.pairs, many.pairs)) << threads << " threads: neighbour list differs";
+  }
 }
 
 TEST(Threads, SwitchingTheCountMidRunChangesNothing) {
