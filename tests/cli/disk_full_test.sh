@@ -72,7 +72,7 @@ check "mount grown to 16 MB: the resume in place exits 0" test $? -eq 0
 check "... and ends bitwise equal to the uninterrupted run" $py "$here/same_run.py" ref/run.h5 full600k/run.h5
 
 # Too small for the run file's header (after the packing) and for the packing itself.
-for size in 8k 40k; do
+for size in 8k 24k; do
   name=header$size
   mount_tmpfs "$name" "$size"
   "$tool" "${args[@]}" --out "$name/run.h5" >/dev/null 2>"$name.err"

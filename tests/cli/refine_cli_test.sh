@@ -90,8 +90,10 @@ strip = lambda p: {k: v for k, v in p.items() if k not in ('file',)}
 assert [strip(p) for p in a['points']] == [strip(p) for p in b['points']], 'points differ'
 assert a['uc'] == b['uc'], (a['uc'], b['uc'])
 PY
+# At most once: a point whose run had finished when the kill hit its sweep has no "done" line of
+# its own; the rerun finds the complete file and marks it done without running it again.
 check "no point done twice" bash -c 'for log in cut/logs/*.log cut/refine-*/logs/*.log; do
-  [ "$(grep -c "ended at .*: done," "$log")" -eq 1 ] || { echo "$log"; exit 1; }; done' 
+  [ "$(grep -c "ended at .*: done," "$log")" -le 1 ] || { echo "$log"; exit 1; }; done' 
 
 expect_ok "--point with refine" sweep sweep.toml --dir ref --point 0
 check "--point says refinement is local only" grep -q "refinement runs in a local sweep only" err.txt
