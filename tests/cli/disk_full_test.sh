@@ -83,6 +83,18 @@ for size in 8k 40k; do
     for f in $name/prepared/*.h5; do [ ! -e \"\$f\" ] || $py -c \"import h5py; h5py.File('\$f')['q'][()]\" || exit 1; done"
 done
 
+# The checkpoint write itself: 2000 grains dropped without a packing or a piston make a
+# checkpoint (141 kB) larger than what the first flush adds, so at 320 kB the first checkpoint
+# is the write that fails; its .tmp is removed. (A later checkpoint never fails first here:
+# each flush needs twice the partial file, more than a checkpoint beside it.)
+name=checkpoint320k
+mount_tmpfs "$name" 320k
+"$tool" run --quiet --set grains.N=2000 --set box.Lx=40 --set prepare.enabled=false --set walls.top=false \
+  --set run.duration=0.3 --set run.checkpoint_interval=0.01 --set run.snapshot_dt=1000 \
+  --out "$name/run.h5" >/dev/null 2>"$name.err"
+stops_full "$name" $?
+check "$name: the failing write was the checkpoint's" grep -q "$name/run.h5.checkpoint.tmp: .*No space left on device" "$name.err"
+
 # --- read-only folders ------------------------------------------------------------------------
 mount_tmpfs ro 1m ro
 "$tool" "${args[@]}" --out ro/run.h5 >ro.out 2>ro.err
