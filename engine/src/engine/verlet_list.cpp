@@ -4,6 +4,10 @@
 #include <cmath>
 #include <string>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "dilatancy/core/error.hpp"
 #include "dilatancy/core/json_writer.hpp"
 
@@ -170,6 +174,46 @@ bool VerletList::is_stale_for_next_step(const state::Coords& q, const state::Coo
   return stale_at(q, &v, dt, piston_x_next, piston_y_next, kLookaheadMargin * skin_);
 }
 
+namespace {
+
+/// The staleness check's first pass (see stale_at): does any grain's plain displacement since
+/// the build, (x + v_x·dt − x0, y + v_y·dt − y0) or without the v terms when vx is null, reach
+/// d² > limit² (or NaN)? Two grains at a time with SSE2 (baseline x86-64): the same IEEE
+/// operations in the same order as the scalar loop (no FMA), so the same answer.
+bool moved_far_plain(const double* x, const double* y, const double* x0, const double* y0, const double* vx,
+                     const double* vy, double dt, std::size_t n, double limit2) noexcept {
+  std::size_t i = 0;
+  bool moved_far = false;
+#if defined(__SSE2__)
+  const __m128d limit = _mm_set1_pd(limit2), step = _mm_set1_pd(dt);
+  __m128d far = _mm_setzero_pd();
+  if (vx == nullptr) {
+    for (; i + 2 <= n; i += 2) {
+      const __m128d d_x = _mm_sub_pd(_mm_loadu_pd(x + i), _mm_loadu_pd(x0 + i));
+      const __m128d d_y = _mm_sub_pd(_mm_loadu_pd(y + i), _mm_loadu_pd(y0 + i));
+      far = _mm_or_pd(far, _mm_cmpnle_pd(_mm_add_pd(_mm_mul_pd(d_x, d_x), _mm_mul_pd(d_y, d_y)), limit));
+    }
+  } else {
+    for (; i + 2 <= n; i += 2) {
+      const __m128d px = _mm_add_pd(_mm_loadu_pd(x + i), _mm_mul_pd(_mm_loadu_pd(vx + i), step));
+      const __m128d py = _mm_add_pd(_mm_loadu_pd(y + i), _mm_mul_pd(_mm_loadu_pd(vy + i), step));
+      const __m128d d_x = _mm_sub_pd(px, _mm_loadu_pd(x0 + i));
+      const __m128d d_y = _mm_sub_pd(py, _mm_loadu_pd(y0 + i));
+      far = _mm_or_pd(far, _mm_cmpnle_pd(_mm_add_pd(_mm_mul_pd(d_x, d_x), _mm_mul_pd(d_y, d_y)), limit));
+    }
+  }
+  moved_far = _mm_movemask_pd(far) != 0;  // cmpnle: !(d² <= limit²), true for NaN
+#endif
+  for (; i < n; ++i) {
+    const double d_x = vx == nullptr ? x[i] - x0[i] : x[i] + vx[i] * dt - x0[i];
+    const double d_y = vy == nullptr ? y[i] - y0[i] : y[i] + vy[i] * dt - y0[i];
+    moved_far |= !(d_x * d_x + d_y * d_y <= limit2);
+  }
+  return moved_far;
+}
+
+}  // namespace
+
 bool VerletList::stale_at(const state::Coords& q, const state::Coords* v, double dt,
                           double piston_x_offset, double piston_y, double margin) const noexcept {
   if (rebuilds_ == 0 || q.size() != q_built_.size()) return true;
@@ -184,8 +228,8 @@ bool VerletList::stale_at(const state::Coords& q, const state::Coords* v, double
   // Two passes at most. The first takes the plain difference for the x displacement, with no
   // minimum image: while a grain has moved less than the limit (< Lx/2) that difference is
   // what Box::dx returns, bit for bit, so when no grain reads as far the answer is exact; it
-  // is one pass over 2N doubles at a few instructions and no branch each. If some grain reads
-  // as far (about once per list life, or a grain whose x was wrapped or shifted since the
+  // is one pass over 2N doubles, two grains at a time, no branch (moved_far_plain). If some
+  // grain reads as far (about once per list life, or a grain whose x was wrapped or shifted since the
   // build: never in a run, where q is wrapped only at a rebuild, when q_built_ is taken) the
   // check is made again with Box::dx. No early exit; !(d² <= limit²) also catches NaN. On the
   // calling thread even with a team: another core reading q and v, just written by the
@@ -194,33 +238,26 @@ bool VerletList::stale_at(const state::Coords& q, const state::Coords* v, double
   const double *x = now.x.data(), *y = now.y.data(), *x0 = then.x.data(), *y0 = then.y.data();
   const double* vx = v != nullptr ? v->data() : nullptr;
   const double* vy = v != nullptr ? v->data() + n : nullptr;
-  // kPlain: x_i − x_i,built; otherwise Box::dx.
-  const auto moved_far_with = [&]<bool kPlain>() {
+  // The exact pass, with the minimum image.
+  const auto moved_far_exact = [&]() {
     std::uint64_t moved_far = 0;
-    const auto dx = [this](double a, double b) {
-      if constexpr (kPlain) {
-        return a - b;
-      } else {
-        return box_.dx(a, b);
-      }
-    };
     if (v == nullptr) {
       for (std::size_t i = 0; i < n; ++i) {
-        const double d_x = dx(x[i], x0[i]);
+        const double d_x = box_.dx(x[i], x0[i]);
         const double d_y = y[i] - y0[i];
         moved_far |= static_cast<std::uint64_t>(!(d_x * d_x + d_y * d_y <= limit2));
       }
     } else {
       for (std::size_t i = 0; i < n; ++i) {
-        const double d_x = dx(x[i] + vx[i] * dt, x0[i]);
+        const double d_x = box_.dx(x[i] + vx[i] * dt, x0[i]);
         const double d_y = y[i] + vy[i] * dt - y0[i];
         moved_far |= static_cast<std::uint64_t>(!(d_x * d_x + d_y * d_y <= limit2));
       }
     }
     return moved_far != 0;
   };
-  if (limit < 0.5 * Lx && !moved_far_with.template operator()<true>()) return false;
-  return moved_far_with.template operator()<false>();
+  if (limit < 0.5 * Lx && !moved_far_plain(x, y, x0, y0, vx, vy, dt, n, limit2)) return false;
+  return moved_far_exact();
 }
 
 }  // namespace dilatancy::neighbor
