@@ -153,7 +153,7 @@ class GranularSystem {
     const double* radius = g.radius;
     double dissipation = 0.0;
     struct Touching {
-      std::uint32_t i, j;  // 32 bytes with the padding, as with one index
+      std::uint32_t k;
       double dx, dy, r2;
     };
     constexpr std::size_t kBlock = 256;
@@ -166,12 +166,12 @@ class GranularSystem {
         const double dx = box.dx(g.p.x[i], g.p.x[j]), dy = g.p.y[i] - g.p.y[j];
         const double reach = radius[i] + radius[j];
         const double r2 = dx * dx + dy * dy;
-        touching[count] = {i, j, dx, dy, r2};
+        touching[count] = {static_cast<std::uint32_t>(k), dx, dy, r2};
         count += !(r2 >= reach * reach);  // NaN counts as touching, as the loop's `continue` did
       }
       for (std::size_t c = 0; c < count; ++c) {
         const Touching& t = touching[c];
-        const std::uint32_t i = t.i, j = t.j;
+        const std::uint32_t i = first[t.k], j = second[t.k];
         const double reach = radius[i] + radius[j];
         const double r = std::sqrt(t.r2);
         const double nx = t.dx / r, ny = t.dy / r;
