@@ -24,6 +24,35 @@ void silence_hdf5_once() {
 
 Handle owned(hid_t id, Handle::Closer close) { return Handle(id, close); }
 
+/// The number of elements of dataset `name` of shape `shape`, once it is known that the file
+/// stores them: a damaged file can claim any shape, and allocating for it hung or exhausted
+/// memory (tests/fuzz: a 15 kB checkpoint claiming 2^28 doubles), or the product of the
+/// dimensions could wrap. Deflate expands at most ~1032:1, so a filtered dataset may hold up
+/// to 1100 times its stored bytes; an unfiltered one holds at most its stored bytes (every
+/// dataset the tools write is written whole, so none has unallocated, fill-value parts).
+std::uint64_t stored_count(hid_t group, const std::string& name, const std::vector<std::uint64_t>& shape,
+                           const std::filesystem::path& file, const std::string& where) {
+  std::uint64_t count = 1;
+  bool overflow = false;
+  for (const std::uint64_t d : shape) overflow = overflow || __builtin_mul_overflow(count, d, &count);
+  Handle set(H5Dopen2(group, name.c_str(), H5P_DEFAULT), H5Dclose);
+  if (!set.valid() || overflow || count == 0) {
+    if (overflow) throw core::ConfigError(file.string() + ": dataset '" + where + "' has an impossible shape (a damaged file?)");
+    return count;  // a dataset that cannot be opened is reported by the read itself
+  }
+  Handle type(H5Dget_type(set.get()), H5Tclose);
+  const std::uint64_t element = type.valid() ? H5Tget_size(type.get()) : 0;
+  Handle props(H5Dget_create_plist(set.get()), H5Pclose);
+  const bool filtered = props.valid() && H5Pget_nfilters(props.get()) > 0;
+  const std::uint64_t stored = H5Dget_storage_size(set.get());
+  std::uint64_t bytes = 0;
+  if (element == 0 || __builtin_mul_overflow(count, element, &bytes) ||
+      bytes > (filtered ? stored * 1100 : stored))
+    throw core::ConfigError(file.string() + ": dataset '" + where + "' claims " + std::to_string(count) +
+                            " elements but stores " + std::to_string(stored) + " bytes (a damaged file?)");
+  return count;
+}
+
 /// A 1-D numeric attribute (replacing one of the same name); an empty list is a null
 /// dataspace, which HDF5 allows where a zero-length simple one is refused.
 template <class T>
@@ -212,11 +241,9 @@ std::vector<std::uint64_t> H5Group::dims(std::string_view name) const {
 }
 
 std::vector<double> H5Group::read_doubles(std::string_view name) const {
-  const auto shape = dims(name);
-  const auto count = std::accumulate(shape.begin(), shape.end(), std::uint64_t{1},
-                                     std::multiplies<>());
-  std::vector<double> values(count);
   const std::string n(name);
+  const auto count = stored_count(group_.get(), n, dims(name), file_, name_ + "/" + n);
+  std::vector<double> values(count);
   Handle set(H5Dopen2(group_.get(), n.c_str(), H5P_DEFAULT), H5Dclose);
   if (!set.valid() ||
       H5Dread(set.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) < 0)
@@ -319,10 +346,6 @@ bool read_all(hid_t group, const std::string& name, hid_t mem_type, std::uint64_
          H5Dread(set.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) >= 0;
 }
 
-std::uint64_t element_count(const std::vector<std::uint64_t>& shape) {
-  return std::accumulate(shape.begin(), shape.end(), std::uint64_t{1}, std::multiplies<>());
-}
-
 /// Extends an extendible dataset by values.size() / row elements and writes them at the end.
 bool append_to(hid_t group, const std::string& name, const void* data, std::size_t count,
                hid_t mem_type, std::string& why) {
@@ -355,16 +378,18 @@ bool append_to(hid_t group, const std::string& name, const void* data, std::size
 
 std::vector<std::int64_t> H5Group::read_int64s(std::string_view name) const {
   std::vector<std::int64_t> values;
-  if (!read_all(group_.get(), std::string(name), H5T_NATIVE_INT64, element_count(dims(name)),
-                values))
+  const std::string n(name);
+  if (!read_all(group_.get(), n, H5T_NATIVE_INT64,
+                stored_count(group_.get(), n, dims(name), file_, name_ + "/" + n), values))
     fail("cannot read dataset", name);
   return values;
 }
 
 std::vector<std::uint8_t> H5Group::read_bytes(std::string_view name) const {
   std::vector<std::uint8_t> values;
-  if (!read_all(group_.get(), std::string(name), H5T_NATIVE_UINT8, element_count(dims(name)),
-                values))
+  const std::string n(name);
+  if (!read_all(group_.get(), n, H5T_NATIVE_UINT8,
+                stored_count(group_.get(), n, dims(name), file_, name_ + "/" + n), values))
     fail("cannot read dataset", name);
   return values;
 }
@@ -554,7 +579,7 @@ std::vector<std::string> H5Group::read_strings(std::string_view name) const {
   Handle file_type(H5Dget_type(set.get()), H5Tclose);
   if (!set.valid() || H5Tget_class(file_type.get()) != H5T_STRING)
     throw core::ConfigError(file_.string() + ": dataset '" + n + "' is not a string dataset");
-  const std::size_t count = shape[0];
+  const std::size_t count = stored_count(group_.get(), n, shape, file_, name_ + "/" + n);
   std::vector<std::string> out;
   out.reserve(count);
   if (count == 0) return out;

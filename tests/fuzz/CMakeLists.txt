@@ -1,7 +1,7 @@
 # libFuzzer harnesses (issue 8): one per input the tools read. Each harness is built twice:
 #   fuzz_replay_NAME — with replay_main.cpp, in every build: ctest fuzz.replay.NAME runs it on
-#                      seeds/NAME and regressions/NAME (label unit; under the sanitize preset
-#                      it runs under ASan + UBSan too);
+#                      seeds/NAME and regressions/NAME, which must be refused with a clean
+#                      error (label unit; under the sanitize preset, under ASan + UBSan too);
 #   fuzz_NAME        — with libFuzzer's main, only with DILATANCY_FUZZ (preset fuzz, clang):
 #                      scripts/fuzz runs them.
 set(dilatancy_fuzz_harnesses
@@ -24,7 +24,7 @@ foreach(entry IN LISTS dilatancy_fuzz_harnesses)
   target_link_libraries(fuzz_replay_${name} PRIVATE ${library})
   set(inputs ${CMAKE_CURRENT_SOURCE_DIR}/seeds/${name})
   if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name})
-    list(APPEND inputs ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name})
+    list(APPEND inputs --refused ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name})
   endif()
   add_test(NAME fuzz.replay.${name} COMMAND fuzz_replay_${name} ${inputs})
   set_tests_properties(fuzz.replay.${name} PROPERTIES LABELS unit TIMEOUT 120)
