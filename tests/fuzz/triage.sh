@@ -2,19 +2,20 @@
 # Which code a fuzz finding is in: replays ARTIFACT with the harness BINARY and prints
 # "libhdf5: <first frame>" when the report's first frame outside the sanitizer runtime is in
 # Debian's libhdf5 (a bug of HDF5 1.10.8 on a corrupt file, which no check of ours before the
-# call can see), else "ours: <first frame>". A finding without a stack (a hang, a harness
-# abort on an unexpected exception, a UBSan report: libhdf5 is not instrumented) is ours.
+# call can see), else "ours: <first frame>". A hang is replayed under libFuzzer's 20 s alarm,
+# whose stack says where it hung. A finding without a stack (a harness abort on an unexpected
+# exception, a UBSan report: libhdf5 is not instrumented) is ours.
 #   usage: tests/fuzz/triage.sh BINARY ARTIFACT
 set -u
 binary=$1
 artifact=$2
-# Whole stacks (libhdf5 has no frame pointers), and no libFuzzer time limit on the replay.
+# Whole stacks (libhdf5 has no frame pointers).
 report=$(ASAN_OPTIONS="detect_leaks=1:fast_unwind_on_malloc=0:malloc_context_size=40:allocator_may_return_null=0" \
          UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" \
-         timeout 60 "$binary" -rss_limit_mb=2048 -malloc_limit_mb=2048 "$artifact" 2>&1)
+         timeout 90 "$binary" -timeout=20 -rss_limit_mb=2048 -malloc_limit_mb=2048 "$artifact" 2>&1)
 status=$?
 if [ "$status" -eq 0 ]; then echo "not reproduced"; exit 0; fi
-if [ "$status" -eq 124 ]; then echo "ours: hang (more than 60 s)"; exit 0; fi
+if [ "$status" -eq 124 ]; then echo "ours: hang (more than 90 s, no stack)"; exit 0; fi
 # The first frame outside the sanitizer and fuzzer runtimes, operator new and libc (abort, assert).
 frame=$(printf '%s\n' "$report" | grep -E '^ +#[0-9]+ ' |
         grep -vE ' in (malloc|calloc|realloc|free|operator new|operator delete|__asan|__interceptor|__sanitizer|__lsan|__ubsan|fuzzer::|abort|raise|__assert|__pthread_kill)|libc\.so' |
