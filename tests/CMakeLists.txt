@@ -155,7 +155,7 @@ set_tests_properties(cli.kill_resume PROPERTIES LABELS unit TIMEOUT 300)
 add_test(NAME cli.kill_resume_slow
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/kill_resume_test.sh $<TARGET_FILE:dilatancy-sim>
           $<TARGET_FILE:dilatancy-fit> ${CMAKE_CURRENT_BINARY_DIR}/kill_resume_slow_work 50 25)
-set_tests_properties(cli.kill_resume_slow PROPERTIES LABELS slow TIMEOUT 900)
+set_tests_properties(cli.kill_resume_slow PROPERTIES LABELS long TIMEOUT 900)  # by hand: ctest -L long
 
 # Disk full and read-only folders on tmpfs mounts (needs root and mount; skipped otherwise,
 # exit 77): clean exit 4, the last checkpoint intact and resumable bitwise (~50 s).

@@ -345,9 +345,10 @@ std::vector<std::uint64_t> H5Group::dims(std::string_view name) const {
 }
 
 std::vector<double> H5Group::read_doubles(std::string_view name) const {
+  const auto shape = dims(name);  // first: it names a missing dataset as missing
   require_numeric_dataset(name);
   const std::string n(name);
-  const auto count = stored_count(group_.get(), n, dims(name), file_, name_ + "/" + n);
+  const auto count = stored_count(group_.get(), n, shape, file_, name_ + "/" + n);
   std::vector<double> values(count);
   Handle set(H5Dopen2(group_.get(), n.c_str(), H5P_DEFAULT), H5Dclose);
   if (!set.valid() ||
