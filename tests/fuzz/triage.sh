@@ -16,9 +16,16 @@ report=$(ASAN_OPTIONS="detect_leaks=1:fast_unwind_on_malloc=0:malloc_context_siz
 status=$?
 if [ "$status" -eq 0 ]; then echo "not reproduced"; exit 0; fi
 if [ "$status" -eq 124 ]; then echo "ours: hang (more than 90 s, no stack)"; exit 0; fi
-# The first frame outside the sanitizer and fuzzer runtimes, operator new and libc (abort, assert).
+# libFuzzer's RSS limit: the report's stack is whichever malloc crossed the line, not the
+# code that holds the memory; such a finding needs a look by hand (scripts/fuzz counts it).
+if printf '%s\n' "$report" | grep -q 'libFuzzer: out-of-memory (used:'; then
+  echo "undetermined: RSS limit reached (no culprit stack; replay it with the release replay tool)"
+  exit 0
+fi
+# The first frame outside the sanitizer and fuzzer runtimes, operator new and libc (abort,
+# assert, and the string functions ASan intercepts: strdup, memcpy, ...).
 frame=$(printf '%s\n' "$report" | grep -E '^ +#[0-9]+ ' |
-        grep -vE ' in (malloc|calloc|realloc|free|operator new|operator delete|__asan|__interceptor|__sanitizer|__lsan|__ubsan|fuzzer::|abort|raise|__assert|__pthread_kill)|libc\.so' |
+        grep -vE ' in (malloc|calloc|realloc|free|operator new|operator delete|__asan|__interceptor|__sanitizer|__lsan|__ubsan|fuzzer::|abort|raise|__assert|__pthread_kill|__mem|__str)| in (str|mem)[a-z]* |libc\.so|sysdeps/' |
         head -1 | sed -E 's/^ +#[0-9]+ 0x[0-9a-f]+ //; s/ \(BuildId.*//')
 case "$frame" in
   *libhdf5*) echo "libhdf5: $frame" ;;
