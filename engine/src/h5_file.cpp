@@ -26,7 +26,7 @@ Handle owned(hid_t id, Handle::Closer close) { return Handle(id, close); }
 
 /// The number of elements of dataset `name` of shape `shape`, once it is known that the file
 /// stores them: a damaged file can claim any shape, and allocating for it hung or exhausted
-/// memory (tests/fuzz: a 15 kB checkpoint claiming 2^28 doubles), or the product of the
+/// memory (tests/fuzz: a 15 kB checkpoint claiming 2.7e9 doubles), or the product of the
 /// dimensions could wrap. Deflate expands at most ~1032:1, so a filtered dataset may hold up
 /// to 1100 times its stored bytes; an unfiltered one holds at most its stored bytes (every
 /// dataset the tools write is written whole, so none has unallocated, fill-value parts).
