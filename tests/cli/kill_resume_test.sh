@@ -131,14 +131,21 @@ t0=$(date +%s%N)
 "$tool" sweep sweep.toml --dir sweep_ref --jobs 2 --quiet >/dev/null 2>sweep_ref.err
 check "uninterrupted sweep: exit 0" test $? -eq 0
 sweep_ms=$(( ($(date +%s%N) - t0) / 1000000 ))
-sweep_max_ms=$(( sweep_ms / 3 > 1200 ? sweep_ms / 3 : 1200 ))
+# Delays within the uninterrupted sweep's own time (80 % of it), so that on a fast machine the
+# kills land before the sweep ends rather than after.
+sweep_max_ms=$(( sweep_ms * 4 / 5 > 100 ? sweep_ms * 4 / 5 : 100 ))
 echo "uninterrupted sweep: $sweep_ms ms; kill delays 50-$sweep_max_ms ms"
 
 sweep_landed=0 sweep_rounds=0
 t0=$SECONDS
 while [ "$sweep_landed" -lt "$sweep_kills" ]; do
   sweep_rounds=$((sweep_rounds + 1))
-  [ "$sweep_rounds" -gt "$sweep_kills" ] && { fail "sweep: only $sweep_landed kills landed in $sweep_kills rounds"; break; }
+  # Each round kills until a sweep ends by itself; allow three rounds per kill asked for.
+  [ "$sweep_rounds" -gt $((3 * sweep_kills)) ] && {
+    sweep_rounds=$((sweep_rounds - 1))  # no folder for this round: check only the rounds run
+    fail "sweep: only $sweep_landed kills landed in $sweep_rounds rounds"
+    break
+  }
   dir=sweep_cut$sweep_rounds
   while :; do
     delay=$(random_delay 50 "$sweep_max_ms")

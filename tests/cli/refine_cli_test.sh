@@ -73,8 +73,9 @@ PY
 # --- killed during round 1, rerun -----------------------------------------------------------
 "$tool" sweep sweep.toml --dir cut --quiet >/dev/null 2>&1 &
 pid=$!
-for _ in $(seq 1 300); do [ -e cut/refine-1/manifest.tsv ] && break; sleep 0.1; done
-sleep 1
+# Kill as soon as round 1 starts: its 3 points take a second or more even on a fast machine.
+for _ in $(seq 1 600); do [ -e cut/refine-1/manifest.tsv ] && break; sleep 0.05; done
+sleep 0.2
 kill -KILL -- "$pid" 2>/dev/null
 pkill -KILL -f "dilatancy-sim run $work/cut" 2>/dev/null
 wait "$pid" 2>/dev/null
