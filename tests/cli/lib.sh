@@ -30,6 +30,17 @@ expect_ok() {
   if "$tool" "$@" >out.txt 2>err.txt; then pass; else fail "$what: exit $?: $(cat err.txt)"; fi
 }
 
+# wait_for SECONDS COMMAND...: poll until the command succeeds. Kill tests wait for a checkpoint
+# this way instead of sleeping a fixed time, which is too short under ASan or on a loaded machine.
+wait_for() {
+  local limit=$((SECONDS + $1))
+  shift
+  until "$@"; do
+    [ $SECONDS -ge $limit ] && return 1
+    sleep 0.05
+  done
+}
+
 finish() {  # finish NAME
   echo "$1: $passed passed, $failed failed"
   [ "$failed" -eq 0 ]

@@ -17,14 +17,6 @@ source "$here/lib.sh"
 rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
 started=$SECONDS
 
-wait_for() {  # wait_for SECONDS COMMAND...: until the command succeeds
-  local limit=$((SECONDS + $1))
-  shift
-  until "$@"; do
-    [ $SECONDS -ge $limit ] && return 1
-    sleep 0.05
-  done
-}
 
 # --- two runs of one output -------------------------------------------------------------------
 args=(run --quiet --set grains.N=60 --set box.Lx=6 --set run.duration=5

@@ -109,9 +109,12 @@ rc=$?
 check "SIGTERM: exit 130 with a checkpoint" test "$rc" -eq 130 -a -e term.h5.checkpoint -a -e term.h5.partial -a ! -e term.h5
 "$tool" "${long_args[@]}" --out term.h5 --resume >/dev/null
 check "SIGTERM + resume: bitwise identical" $py compare.py ref.h5 term.h5
+"$tool" run "$scene" --quiet --set run.duration=40 --set run.checkpoint_interval=0.5 --out other.h5 >/dev/null 2>&1 &
+pid=$!
+wait_for 120 test -e other.h5.checkpoint
+kill -KILL "$pid"
+wait "$pid" 2>/dev/null
 check "a resumed file is refused for another scene" bash -c "
-  '$tool' run '$scene' --quiet --set run.duration=40 --set run.checkpoint_interval=0.5 --out other.h5 >/dev/null 2>&1 &
-  pid=\$!; sleep 0.5; kill -KILL \$pid; wait \$pid 2>/dev/null
   '$tool' run '$scene' --quiet --set run.duration=40 --set shear.U=5 --out other.h5 --resume 2>&1 | grep -q 'written for another scene'"
 
 # The SUNDIALS piston: runs, and a run killed and resumed stays bitwise identical (its state

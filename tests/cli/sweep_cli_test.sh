@@ -98,14 +98,6 @@ for n in names:
 PY
 
 # --- interrupted, killed, resumed -------------------------------------------------------------------
-wait_for() {  # wait_for SECONDS COMMAND...: until the command succeeds
-  local limit=$((SECONDS + $1))
-  shift
-  until "$@"; do
-    [ $SECONDS -ge $limit ] && return 1
-    sleep 0.05
-  done
-}
 has_checkpoint() { compgen -G "cut/runs/*.checkpoint" >/dev/null; }
 
 # SIGTERM to the sweep alone: it forwards to the children, which checkpoint and exit 130.
