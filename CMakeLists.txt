@@ -26,7 +26,7 @@ if(DILATANCY_SANITIZE)
 endif()
 if(DILATANCY_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
-    message(FATAL_ERROR "DILATANCY_FUZZ needs clang (libFuzzer): use the fuzz preset")
+    message(FATAL_ERROR "DILATANCY_FUZZ needs clang (libFuzzer): use the sanitize preset")
   endif()
   # Coverage feedback for libFuzzer in every library; only the harnesses link its main.
   target_compile_options(dilatancy_warnings INTERFACE -fsanitize=fuzzer-no-link)

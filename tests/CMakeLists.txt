@@ -142,33 +142,36 @@ add_test(NAME cli.corpus
           $<TARGET_FILE:make_synthetic_table> ${CMAKE_CURRENT_BINARY_DIR}/corpus_work)
 set_tests_properties(cli.corpus PROPERTIES LABELS unit TIMEOUT 300)
 # Fuzz harnesses (tests/fuzz): replayed on their seeds and regression inputs in every build;
-# the libFuzzer binaries only with DILATANCY_FUZZ (preset fuzz, scripts/fuzz).
+# the libFuzzer binaries only with DILATANCY_FUZZ (preset sanitize, scripts/fuzz).
 add_subdirectory(fuzz)
 
-# Crash safety (issue 8, docs/reliability.md): SIGKILL at random moments and resume, for a run
+# Crash safety (issue 8, docs/reliability.md). These four run alone (RUN_SERIAL) when ctest runs
+# tests in parallel (scripts/test, .ci/run: -j nproc): their kill moments are scaled to a run
+# timed in the same script, which a test starting or ending beside them would make wrong.
+# SIGKILL at random moments and resume, for a run
 # (20 kills) and a sweep with its children (10 kills), bitwise equal to uninterrupted (~45 s);
 # the slow version kills 50 and 25 times.
 add_test(NAME cli.kill_resume
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/kill_resume_test.sh $<TARGET_FILE:dilatancy-sim>
           $<TARGET_FILE:dilatancy-fit> ${CMAKE_CURRENT_BINARY_DIR}/kill_resume_work 20 10)
-set_tests_properties(cli.kill_resume PROPERTIES LABELS unit TIMEOUT 300)
+set_tests_properties(cli.kill_resume PROPERTIES LABELS unit TIMEOUT 300 RUN_SERIAL ON)
 add_test(NAME cli.kill_resume_slow
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/kill_resume_test.sh $<TARGET_FILE:dilatancy-sim>
           $<TARGET_FILE:dilatancy-fit> ${CMAKE_CURRENT_BINARY_DIR}/kill_resume_slow_work 50 25)
-set_tests_properties(cli.kill_resume_slow PROPERTIES LABELS long TIMEOUT 900)  # by hand: ctest -L long
+set_tests_properties(cli.kill_resume_slow PROPERTIES LABELS long TIMEOUT 900 RUN_SERIAL ON)  # by hand: ctest -L long
 
 # Disk full and read-only folders on tmpfs mounts (needs root and mount; skipped otherwise,
 # exit 77): clean exit 4, the last checkpoint intact and resumable bitwise (~50 s).
 add_test(NAME cli.disk_full
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/disk_full_test.sh $<TARGET_FILE:dilatancy-sim>
           ${CMAKE_CURRENT_BINARY_DIR}/disk_full_work)
-set_tests_properties(cli.disk_full PROPERTIES LABELS unit TIMEOUT 300 SKIP_RETURN_CODE 77)
+set_tests_properties(cli.disk_full PROPERTIES LABELS unit TIMEOUT 300 SKIP_RETURN_CODE 77 RUN_SERIAL ON)
 
 # One writer per run output (RUN.h5.lock) and per sweep point; two sweeps on one folder (~20 s).
 add_test(NAME cli.locks
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/lock_test.sh $<TARGET_FILE:dilatancy-sim>
           ${CMAKE_CURRENT_BINARY_DIR}/lock_work)
-set_tests_properties(cli.locks PROPERTIES LABELS unit TIMEOUT 300)
+set_tests_properties(cli.locks PROPERTIES LABELS unit TIMEOUT 300 RUN_SERIAL ON)
 
 # The overlap guard mid-run: exit 3 at the first sample beyond integrator.max_overlap, naming
 # the grain, step and time; the last checkpoint and a finite .partial left (~2 s).

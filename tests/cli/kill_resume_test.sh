@@ -153,9 +153,7 @@ while [ "$sweep_landed" -lt "$sweep_kills" ]; do
     setsid "$tool" sweep sweep.toml --dir "$dir" --jobs 2 --quiet >/dev/null 2>>"$dir.err" &
     pid=$!
     sleep "$delay"
-    group=$(ps -o pgid= "$pid" 2>/dev/null | tr -d ' ')
-    if [ "$group" = "$pid" ]; then kill -KILL -- -"$group" 2>/dev/null; else kill -KILL "$pid" 2>/dev/null; fi
-    wait "$pid" 2>/dev/null
+    kill_group "$pid"
     rc=$?
     if [ "$rc" -eq 137 ]; then
       sweep_landed=$((sweep_landed + 1))

@@ -41,6 +41,20 @@ wait_for() {
   done
 }
 
+# kill_group PID: SIGKILL to the process group of PID, started with `setsid` (so the group is
+# PID's own): the tool and every child it forked, one between fork and exec included, which a
+# kill by name would miss. Waits until none of them is left, so that a rerun never meets a
+# survivor holding a lock; returns the exit status of PID (137 when the kill landed).
+kill_group() {
+  local pid=$1 group rc
+  group=$(ps -o pgid= "$pid" 2>/dev/null | tr -d ' ')
+  if [ "$group" = "$pid" ]; then kill -KILL -- -"$group" 2>/dev/null; else kill -KILL "$pid" 2>/dev/null; fi
+  wait "$pid" 2>/dev/null
+  rc=$?
+  if [ "$group" = "$pid" ]; then wait_for 30 bash -c "! pgrep -g $group >/dev/null"; fi
+  return "$rc"
+}
+
 finish() {  # finish NAME
   echo "$1: $passed passed, $failed failed"
   [ "$failed" -eq 0 ]

@@ -71,14 +71,13 @@ assert uc['U_above'] - uc['U_below'] < 2.0, uc
 PY
 
 # --- killed during round 1, rerun -----------------------------------------------------------
-"$tool" sweep sweep.toml --dir cut --quiet >/dev/null 2>&1 &
+# Its own process group (setsid), so that the kill reaches every point's run too.
+setsid "$tool" sweep sweep.toml --dir cut --quiet >/dev/null 2>&1 &
 pid=$!
 # Kill as soon as round 1 starts: its 3 points take a second or more even on a fast machine.
-for _ in $(seq 1 600); do [ -e cut/refine-1/manifest.tsv ] && break; sleep 0.05; done
+wait_for 60 test -e cut/refine-1/manifest.tsv
 sleep 0.2
-kill -KILL -- "$pid" 2>/dev/null
-pkill -KILL -f "dilatancy-sim run $work/cut" 2>/dev/null
-wait "$pid" 2>/dev/null
+kill_group "$pid"
 check "the kill landed during round 1" test -e cut/refine-1/request.tsv -a ! -e cut/refine-2
 "$tool" sweep sweep.toml --dir cut --quiet >/dev/null 2>&1
 check "rerun finished both rounds" test -s cut/refine-2/request.tsv

@@ -118,9 +118,7 @@ setsid "$tool" sweep sweep.toml --dir cut --jobs 2 >kill.out 2>kill.err &
 pid=$!
 check "the resumed sweep starts points" wait_for 60 grep -q "start row" kill.err
 sleep 0.5
-group=$(ps -o pgid= $pid | tr -d ' ')
-if [ "$group" = "$pid" ]; then kill -KILL -- -"$group"; else kill -KILL $pid; fi
-wait $pid 2>/dev/null
+kill_group "$pid"
 check "SIGKILL left a point unfinished" test "$(ls cut/runs/*.h5 2>/dev/null | wc -l)" -lt 4
 
 "$tool" sweep sweep.toml --dir cut --json >resume.json 2>resume.err

@@ -2,7 +2,7 @@
 #   fuzz_replay_NAME — with replay_main.cpp, in every build: ctest fuzz.replay.NAME runs it on
 #                      seeds/NAME and regressions/NAME, which must be refused with a clean
 #                      error (label unit; under the sanitize preset, under ASan + UBSan too);
-#   fuzz_NAME        — with libFuzzer's main, only with DILATANCY_FUZZ (preset fuzz, clang):
+#   fuzz_NAME        — with libFuzzer's main, only with DILATANCY_FUZZ (preset sanitize, clang):
 #                      scripts/fuzz runs them.
 set(dilatancy_fuzz_harnesses
   scene_toml=dilatancy::engine
