@@ -167,8 +167,11 @@ class BenchRun {
   using Sim = Simulation<Law, Stepper, StepTiming>;
 
   /// The state of a run's shear phase at its start: lists, profiles, the energy reference.
+  /// The first rebuild puts the grains in cell order (integrator.sort_every > 0), as a run's
+  /// does: a tiled state, whose copies follow each other tile by tile, too.
   void start(Sim& sim, std::size_t threads) {
     sim.set_threads(threads);
+    sim.set_sort_every(scene_.integrator.sort_every);
     const SceneGeometry& g = sim.geometry();
     profiles_.emplace(scene_.run.profile_bins, profile_top(g, sim.positions()), g.box.Lx);
     sim.rebuild_neighbors();

@@ -110,15 +110,15 @@ state::Coords insert_grains(const SceneGeometry& geometry, double area_fraction,
 std::string preparation_key(scene::SceneConfig s) {
   // The preparation does not depend on the shear or on the run's length and sampling, nor on
   // where its file is kept, nor on integrator.threads (the same bits with any thread count; left
-  // out, so states prepared before that key existed still match); it does depend on the
-  // engine's version.
+  // out, so states prepared before that key existed still match), nor on integrator.sort_every
+  // (the preparation does not sort); it does depend on the engine's version.
   s.prepare.cache_dir.clear();
   std::string key = "# dilatancy " + std::string(core::build_info::version) + " prepared state\n";
   scene::for_each_table(s, [&](std::string_view name, const core::FieldList& fields) {
     if (name == "shear" || name == "run") return;
     key.append("[").append(name).append("]\n");
     for (const auto& f : fields) {
-      if (name == "integrator" && f.key == "threads") continue;
+      if (name == "integrator" && (f.key == "threads" || f.key == "sort_every")) continue;
       const std::string value = core::field_value_text(f);
       if (value.empty() || value == "[]") continue;
       key.append(f.key).append(" = ").append(value).append("\n");

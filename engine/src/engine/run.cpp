@@ -74,14 +74,15 @@ class PreparationLock {
 };
 
 /// Finite or a NumericalError naming the step, the grain and the quantity (SPEC §6).
+/// `original_id`: the grain id a user knows for internal index k.
 void require_finite(const state::Coords& q, const state::Coords& v, std::size_t n,
-                    std::int64_t step, double t) {
+                    const std::function<std::size_t(std::size_t)>& original_id, std::int64_t step, double t) {
   for (std::size_t k = 0; k < q.size(); ++k) {
     if (std::isfinite(q[k]) && std::isfinite(v[k])) continue;
     const bool piston = k >= 2 * n;
     const std::string what = piston ? (k == 2 * n ? "piston X" : "piston Y")
                                     : std::string(k < n ? "x" : "y") + " of grain " +
-                                          std::to_string(k < n ? k : k - n);
+                                          std::to_string(original_id(k < n ? k : k - n));
     throw NumericalError("non-finite " + std::string(std::isfinite(q[k]) ? "velocity" : "position") +
                          " (" + what + ") at step " + std::to_string(step) + ", t = " +
                          format_double(t) + ": the run is unstable (check integrator.dt against "
@@ -298,6 +299,7 @@ class ShearRun {
 
     Simulation<Law, Stepper> sim(geometry, law_, dt, scene_.integrator.skin, q, v);
     sim.set_threads(static_cast<std::size_t>(scene_.integrator.threads));
+    sim.set_sort_every(scene_.integrator.sort_every);
     const auto total_steps = std::llround(scene_.run.duration / dt);
     const auto sample_every = std::max<long long>(1, std::llround(scene_.run.sample_dt / dt));
     const auto snapshot_every = std::max<long long>(sample_every, std::llround(scene_.run.snapshot_dt / dt));
@@ -320,6 +322,15 @@ class ShearRun {
         if (k.rfind("run_file/", 0) == 0) keep[k.substr(9)] = value;
       file.emplace(io::RunFile::open_for_resume(io::RunFile::partial_path_for(options_.out), keep,
                                                 options_.command_line));
+      // The internal grain order the checkpoint's arrays are in (absent: never sorted).
+      std::vector<std::uint32_t> order;
+      for (const double id : c.arrays["grain_order"]) {
+        if (!(id >= 0.0 && id < static_cast<double>(n) && id == std::floor(id)))
+          throw ConfigError(ckpt_file.string() + ": array 'grain_order' holds " + format_double(id) +
+                            ": expected grain ids 0 … " + std::to_string(n) + " - 1");
+        order.push_back(static_cast<std::uint32_t>(id));
+      }
+      sim.restore_order(order, c.integers["rebuilds_until_sort"]);
       sim.positions() = c.arrays["q"];
       sim.velocities() = c.arrays["v"];
       sim.rebuild_neighbors_at(c.arrays["q_built"], c.arrays["piston_built"][0], c.arrays["piston_built"][1]);
@@ -350,7 +361,8 @@ class ShearRun {
       // Before any file exists: a starting state beyond the overlap limit is bad input.
       if (e0.max_overlap > scene_.integrator.max_overlap)
         throw core::ConfigError(
-            "the starting state overlaps: grain " + std::to_string(e0.max_overlap_grain) + " overlaps by " +
+            "the starting state overlaps: grain " + std::to_string(sim.original_id(e0.max_overlap_grain)) +
+            " overlaps by " +
             short_number(e0.max_overlap) + " of the smaller diameter, beyond integrator.max_overlap = " +
             short_number(scene_.integrator.max_overlap) +
             (scene_.grains.x.empty() ? std::string(" (check piston.Y0)") : std::string(" (check grains.x, grains.y)")));
@@ -394,7 +406,8 @@ class ShearRun {
       sim.step();
       const std::int64_t step = sim.step_count();
       if (step % sample_every == 0 || step == total_steps) {
-        require_finite(sim.positions(), sim.velocities(), n, step, sim.time());
+        require_finite(sim.positions(), sim.velocities(), n,
+                       [&sim](std::size_t k) { return sim.original_id(k); }, step, sim.time());
         const double delta = sample(*file, series, sim, energy0, rest_height);
         if (step > average_from) window_.push_back(delta);
         if (ramp.active()) {
@@ -404,7 +417,7 @@ class ShearRun {
             ramp_window_plateau_.push_back(static_cast<double>(k));
           }
         }
-        if (sim.time() >= profile_start) profiles.add(sim.positions(), sim.velocities(), geometry);
+        if (sim.time() >= profile_start) profiles.add(sim.positions(), sim.velocities(), sim.geometry());
         if (step % snapshot_every == 0 || step == total_steps) snapshot(*file, sim);
         if (options_.progress) progress_line("shear", sim.time(), delta);
       }
@@ -522,7 +535,7 @@ class ShearRun {
     const std::int64_t step = sim.step_count();
     const double t = sim.time();
     const observe::Energies e = observe::energies(sim.positions(), sim.velocities(), g, law_, sim.neighbors());
-    require_overlap_below_limit(e, step, t);
+    require_overlap_below_limit(e, sim.original_id(e.max_overlap_grain), step, t);
     const ForceTotals& ft = sim.system().last_totals();
     const EnergyAccount& acc = sim.account();
     const double Y = g.has_piston() ? sim.positions()[g.piston_y_index()] : 0.0;
@@ -553,21 +566,25 @@ class ShearRun {
 
   /// The SPEC §6 guard: an overlap beyond integrator.max_overlap means the disks are passing
   /// through each other; stop before it is written (the last checkpoint stays intact).
-  void require_overlap_below_limit(const observe::Energies& e, std::int64_t step, double t) const {
+  /// `grain`: the original id of e.max_overlap_grain.
+  void require_overlap_below_limit(const observe::Energies& e, std::size_t grain, std::int64_t step,
+                                   double t) const {
     if (e.max_overlap <= scene_.integrator.max_overlap) return;
     throw NumericalError("overlap " + short_number(e.max_overlap) + " of the smaller diameter at grain " +
-                         std::to_string(e.max_overlap_grain) + ", step " + std::to_string(step) + ", t = " +
+                         std::to_string(grain) + ", step " + std::to_string(step) + ", t = " +
                          short_number(t) + ": beyond integrator.max_overlap = " +
                          short_number(scene_.integrator.max_overlap) +
                          " (dilatancy-sim check shows the expected overlaps; lower shear.U or piston.P, raise "
                          "contact.k, or fix the starting positions); the last checkpoint is intact");
   }
 
+  /// Positions and velocities in original grain order (the file's grain i is the scene's).
   void snapshot(io::RunFile& f, const Simulation<Law, Stepper>& sim) {
     const auto& g = sim.geometry();
     const std::size_t n = g.grain_count();
     if (n == 0) return;  // nothing to draw: a scene of walls only
-    const std::span<const double> q(sim.positions().data(), 2 * n), v(sim.velocities().data(), 2 * n);
+    const state::Coords q_original = sim.original_positions(), v_original = sim.original_velocities();
+    const std::span<const double> q(q_original.data(), 2 * n), v(v_original.data(), 2 * n);
     const double top = g.has_piston() ? sim.positions()[g.piston_y_index()] : 0.0;
     const double edges[2] = {g.box.Lx, top};
     f.write_snapshot(sim.step_count(), sim.time(), q, v, std::span<const double, 2>(edges));
@@ -579,8 +596,12 @@ class ShearRun {
     io::Checkpoint c;
     for (const auto& [k, value] : f.flushed_lengths()) c.integers["run_file/" + k] = value;
     c.integers["step"] = sim.step_count();
+    // The state in internal order, with the order itself, so that a resume continues in it.
     c.arrays["q"] = sim.positions();
     c.arrays["v"] = sim.velocities();
+    if (!sim.original_ids().empty())
+      c.arrays["grain_order"] = std::vector<double>(sim.original_ids().begin(), sim.original_ids().end());
+    c.integers["rebuilds_until_sort"] = sim.rebuilds_until_sort();
     c.arrays["a"] = sim.system().captured_acceleration();
     c.arrays["q_built"] = sim.neighbors().built_positions();
     c.arrays["piston_built"] = {sim.neighbors().built_piston_x(), sim.neighbors().built_piston_y()};

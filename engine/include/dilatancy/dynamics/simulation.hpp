@@ -11,16 +11,39 @@
 /// saves (docs/performance.md, "Two threads"). Each part keeps the order of its sums, so a run
 /// is the same bit for bit with any T.
 ///
+/// Spatial order (integrator.sort_every = K, set_sort_every): at the first list rebuild and
+/// then at every K-th, the grains are renumbered in the order the cell list walks its cells
+/// (counting sort by cell, ascending index within a cell), so that the grains of neighbouring
+/// cells are neighbours in q, v, a and the radii, and a sweep of the force loop touches a few
+/// cache lines instead of every one (docs/performance.md, "Spatial order"). Everything per
+/// grain is permuted together: both blocks of q and v (the piston's entries stay last), the
+/// stepper's stored acceleration, and geometry().grains; original_id(k) gives the grain id,
+/// in the order the Simulation was constructed with, of internal index k. Positions(),
+/// velocities() and geometry() are in internal order (what the loop and the observers sum
+/// over: sums over grains change in their last bits with the order, the physics does not);
+/// anything a user sees per grain goes through original_order() (files, snapshots, prepared
+/// states). Only a stepper whose stored acceleration can be read and set (HalfStepVerlet) is
+/// sorted; for odeint's velocity_verlet set_sort_every is ignored, since a reset() would
+/// re-evaluate its lagged acceleration at the current velocity and change the trajectory.
+/// The order is a function of the positions only, so the run stays bitwise independent of
+/// the thread count; a checkpoint stores the internal state with original_ids() and
+/// rebuilds_until_sort(), and restore_order() puts a fresh Simulation back in that order.
+///
 /// Timing (for `dilatancy-sim bench` only): the third template parameter is NoStepTiming for
 /// every real run, which compiles to the plain step; StepTiming adds clock reads around the
 /// neighbour check, the rebuild, and each force evaluation (a wrapper around the system handed
 /// to the stepper), so the bench can split a step into forces / neighbours / integration.
+#include <algorithm>
 #include <chrono>
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <numeric>
 #include <optional>
+#include <string>
 #include <utility>
+#include <vector>
 
 #include "dilatancy/core/error.hpp"
 #include "dilatancy/dynamics/granular_system.hpp"
@@ -160,10 +183,19 @@ class Simulation {
     }
   }
 
-  /// Wraps the grains into [0, Lx) and rebuilds the lists at the current positions.
+  /// Wraps the grains into [0, Lx), puts them in cell order when a sort is due (see the
+  /// header comment), and rebuilds the lists at the current positions.
   void rebuild_neighbors() {
     const std::size_t n = geometry_.grain_count();
     for (std::size_t i = 0; i < n; ++i) q_[i] = geometry_.box.wrap(q_[i]);
+    if (sort_every_ > 0) {
+      if (rebuilds_until_sort_ == 0) {
+        sort_by_cell();
+        rebuilds_until_sort_ = sort_every_ - 1;
+      } else {
+        --rebuilds_until_sort_;
+      }
+    }
     const bool piston = geometry_.has_piston();
     neighbors_.rebuild(q_, geometry_.grains, geometry_.box, geometry_.bottom, geometry_.top,
                        piston ? q_[geometry_.piston_x_index()] : 0.0,
@@ -175,6 +207,69 @@ class Simulation {
   void rebuild_neighbors_at(const state::Coords& positions, double piston_x, double piston_y) {
     neighbors_.rebuild(positions, geometry_.grains, geometry_.box, geometry_.bottom,
                        geometry_.top, piston_x, piston_y);
+  }
+
+  /// Renumber the grains into cell order at the first list rebuild from now on and at every
+  /// `every`-th after it (0: never; the order reached so far stays). Ignored (sorting stays off)
+  /// for a stepper without a readable stored acceleration (see the header comment).
+  void set_sort_every(std::int64_t every) {
+    if (every < 0) throw core::ConfigError("integrator.sort_every = " + std::to_string(every) + ": expected an integer >= 0");
+    if constexpr (kCanSort) {
+      sort_every_ = every;
+      rebuilds_until_sort_ = 0;
+    }
+  }
+  [[nodiscard]] std::int64_t sort_every() const noexcept { return sort_every_; }
+  /// Rebuilds left before the next sort (0: the next rebuild sorts): for the checkpoint.
+  [[nodiscard]] std::int64_t rebuilds_until_sort() const noexcept { return rebuilds_until_sort_; }
+
+  /// Internal index k holds the grain constructed as original_id(k).
+  [[nodiscard]] std::size_t original_id(std::size_t k) const noexcept {
+    return original_id_.empty() ? k : original_id_[k];
+  }
+  /// original_id(k) for every k (empty: never sorted, the identity).
+  [[nodiscard]] const std::vector<std::uint32_t>& original_ids() const noexcept { return original_id_; }
+
+  /// A copy of a per-grain state vector (q, v, a: x block, y block, then the piston's
+  /// entries) in original grain order.
+  [[nodiscard]] state::Coords original_order(const state::Coords& internal) const {
+    if (original_id_.empty()) return internal;
+    const std::size_t n = geometry_.grain_count();
+    state::Coords out = internal;
+    for (std::size_t k = 0; k < n; ++k) {
+      out[original_id_[k]] = internal[k];
+      out[n + original_id_[k]] = internal[n + k];
+    }
+    return out;
+  }
+  [[nodiscard]] state::Coords original_positions() const { return original_order(q_); }
+  [[nodiscard]] state::Coords original_velocities() const { return original_order(v_); }
+
+  /// Resume: put a Simulation that was constructed in original order into the internal order
+  /// a checkpoint recorded (ids = its original_ids(), empty: never sorted), with that many
+  /// rebuilds left before the next sort. Permutes the grains' constants (and q, v, which the
+  /// caller then overwrites with the checkpoint's); call before restore_acceleration().
+  void restore_order(const std::vector<std::uint32_t>& ids, std::int64_t rebuilds_until_sort) {
+    const std::size_t n = geometry_.grain_count();
+    if (!original_id_.empty())
+      throw core::ConfigError("restore_order: the grains were already renumbered");
+    if (!ids.empty()) {
+      if (ids.size() != n)
+        throw core::ConfigError("grain order holds " + std::to_string(ids.size()) + " ids: expected " +
+                                std::to_string(n) + " (one per grain)");
+      std::vector<bool> seen(n, false);
+      for (const std::uint32_t id : ids) {
+        if (id >= n || seen[id])
+          throw core::ConfigError("grain order: id " + std::to_string(id) + " is out of range or repeated: "
+                                  "expected a permutation of 0 … " + std::to_string(n - 1));
+        seen[id] = true;
+      }
+      permute(ids);
+    }
+    if (rebuilds_until_sort < 0 || (sort_every_ > 0 && rebuilds_until_sort >= sort_every_))
+      throw core::ConfigError("rebuilds until the next sort = " + std::to_string(rebuilds_until_sort) +
+                              ": expected an integer in [0, integrator.sort_every)");
+    rebuilds_until_sort_ = sort_every_ > 0 ? rebuilds_until_sort : 0;
   }
 
   /// Resume: continue counting from a checkpoint's step (t follows from it).
@@ -246,6 +341,61 @@ class Simulation {
   [[nodiscard]] const Timing& timing() const noexcept { return timing_; }
 
  private:
+  /// Spatial sorting needs the stepper's stored acceleration (HalfStepVerlet).
+  static constexpr bool kCanSort = requires(Stepper& s, const state::Coords& a) {
+    s.acceleration();
+    s.initialize(a);
+  };
+
+  /// Bins the (wrapped) grains with the range the Verlet list uses, so that its own binning
+  /// right after finds each cell's grains consecutive and ascending, and renumbers them in
+  /// that order.
+  void sort_by_cell() {
+    const std::size_t n = geometry_.grain_count();
+    if (n < 2) return;
+    double r_max = 0.0;
+    for (const double r : geometry_.grains.radius) r_max = std::max(r_max, r);
+    sort_cells_.rebuild(q_, n, geometry_.box, 2.0 * r_max + neighbors_.skin());
+    order_.clear();
+    for (std::size_t c = 0; c < sort_cells_.cell_count(); ++c) {
+      const auto grains = sort_cells_.grains_in(c);
+      order_.insert(order_.end(), grains.begin(), grains.end());
+    }
+    permute(order_);
+  }
+
+  /// New index k takes what was at index from[k], for every per-grain array.
+  void permute(const std::vector<std::uint32_t>& from) {
+    const std::size_t n = geometry_.grain_count();
+    for (state::Coords* x : {&q_, &v_}) {
+      gather(*x, 0, from);
+      gather(*x, n, from);
+    }
+    if constexpr (kCanSort) {
+      if (stepper_.is_initialized()) {
+        state::Coords a = stepper_.acceleration();
+        gather(a, 0, from);
+        gather(a, n, from);
+        stepper_.initialize(a);
+      }
+    }
+    gather(geometry_.grains.radius, 0, from);
+    if (geometry_.grains.species.size() == n) gather(geometry_.grains.species, 0, from);
+    if (original_id_.empty()) {
+      original_id_.resize(n);
+      std::iota(original_id_.begin(), original_id_.end(), 0u);
+    }
+    gather(original_id_, 0, from);
+  }
+
+  /// values[offset + k] = old values[offset + from[k]] for k < from.size().
+  template <class T>
+  static void gather(std::vector<T>& values, std::size_t offset, const std::vector<std::uint32_t>& from) {
+    std::vector<T> moved(from.size());
+    for (std::size_t k = 0; k < from.size(); ++k) moved[k] = values[offset + from[k]];
+    std::copy(moved.begin(), moved.end(), values.begin() + static_cast<std::ptrdiff_t>(offset));
+  }
+
   /// The grains' velocity along this step's straight path, q_{n+1} = q_n + Δt v_half: the
   /// half-step velocity v_n + ½ a_n Δt of both Verlet schemes. It needs a_n, which only our
   /// HalfStepVerlet exposes; for another stepper the path is q_n + (t − t_n) v_n (first order,
@@ -283,6 +433,11 @@ class Simulation {
   state::Coords q_, v_;
   std::unique_ptr<piston::CvodePiston> cvode_;  // only for piston.integrator = "sundials"
   state::Coords path_velocity_;                 // grain_path_velocity()'s buffer
+  std::int64_t sort_every_ = 0;                 // list rebuilds between sorts; 0: off
+  std::int64_t rebuilds_until_sort_ = 0;        // 0: the next rebuild sorts
+  std::vector<std::uint32_t> original_id_;      // internal index → original grain id (empty: identity)
+  neighbor::CellList sort_cells_;               // the binning of the last sort
+  std::vector<std::uint32_t> order_;            // its cell order, reused
   double dt_;
   double t0_;
   std::int64_t step0_;

@@ -145,6 +145,7 @@ struct IntegratorConfig {
   std::int64_t substeps = 0;  // grain sub-steps per dt; 0 = as many as stability needs
   double max_overlap = 0.2;   // refuse / stop beyond this overlap / smaller diameter
   std::int64_t threads = 1;   // threads of the step; the results are the same bit for bit
+  std::int64_t sort_every = 10;  // list rebuilds between renumberings in cell order; 0 = off
 };
 template <class F>
 void describe(IntegratorConfig& c, F&& field) {
@@ -159,6 +160,10 @@ void describe(IntegratorConfig& c, F&& field) {
   field("threads", c.threads,
         "threads of the step (forces, neighbour lists, stepper); results bitwise independent of it",
         core::Bound{1.0, 64.0, false, false, "an integer in [1, 64]"});
+  field("sort_every", c.sort_every,
+        "neighbour-list rebuilds between renumberings of the grains in cell order (0 = off; "
+        "half_step_verlet only; output stays in original grain order)",
+        core::Bound{0.0, 1e6, false, false, "an integer in [0, 1000000]"});
 }
 
 /// [prepare] — SPEC §2: insertion, compression without gravity to P0, settling under gravity
