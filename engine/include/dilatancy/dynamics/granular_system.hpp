@@ -31,8 +31,9 @@
 /// The cut only decides who does what, never the order of an addition: any cut gives the same
 /// bits (threads_test.cpp compares 1, 2 and 3 threads).
 ///
-/// Memory: the grains are stored in insertion order, not in space, so the grains of one range
-/// are spread over every cache line of q, v and a. Only the calling thread writes a, and a
+/// Memory: unless the Simulation renumbers them in cell order (integrator.sort_every,
+/// simulation.hpp), the grains are stored in insertion order, not in space, so the grains of one
+/// range are spread over every cache line of q, v and a. Only the calling thread writes a, and a
 /// later range reads positions and velocities from its own compact copy (gathered, in slot
 /// order, by the calling thread before the run) rather than from q and v: a line just written
 /// by one core and then read at random by another stalls both (measured, docs/performance.md).
