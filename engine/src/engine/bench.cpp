@@ -101,6 +101,7 @@ class BenchRun {
     sample_every_ = std::max<std::int64_t>(1, std::llround(scene_.run.sample_dt / dt));
     rest_height_ = rest_height;
     start(*sim, static_cast<std::size_t>(counts.front()));
+    r.sort_every = sim->sort_every();  // what the Simulation took (0 for odeint's stepper)
 
     const std::int64_t warmup = std::max<std::int64_t>(0, options_.warmup);
     const std::int64_t tiles = std::max<std::int64_t>(1, spec_.tiles);
@@ -485,7 +486,7 @@ std::string bench_json(const std::vector<BenchResult>& results) {
     j.field("integration", t.integration / total).field("observables", t.observables / total);
     j.field("other", t.other / total).end_object();
     j.field("prepared_file", r.prepared_file.string()).field("prepared_reused", r.prepared_reused);
-    j.field("round", r.round).field("tiles", r.tiles);
+    j.field("round", r.round).field("tiles", r.tiles).field("sort_every", r.sort_every);
     j.field("memory_baseline_bytes", r.memory_baseline_bytes).field("memory_peak_bytes", r.memory_peak_bytes);
     j.field("bytes_per_grain", r.bytes_per_grain);
     j.end_object();

@@ -80,6 +80,7 @@ struct BenchResult {
   double Lx = 0.0;
   std::string law;
   int threads = 1;
+  std::int64_t sort_every = 0;   // integrator.sort_every in effect (0: grains not renumbered)
   std::int64_t round = 0;        // 0 … repeat − 1: which round of timed chunks
   std::int64_t warmup = 0, steps = 0, samples = 0;
   std::int64_t rebuilds = 0;     // neighbour-list rebuilds during the timed steps
