@@ -84,8 +84,11 @@ snapshot_dt = 2.0
 EOF
 names="U4_g10_hooke_s1 U14_g10_hooke_s1 U4_g30_hooke_s1 U14_g30_hooke_s1"
 
-# A run by hand of a point the sweep is running.
-"$tool" sweep sweep.toml --dir hand --jobs 1 --quiet >/dev/null 2>hand.err &
+# A run by hand of a point the sweep is running: one point, long enough (about 5 s here) that
+# it is still running when the hand run starts (a 4-time-unit point could end in between).
+sed -e 's/^U = \[4, 14\]$/U = [4]/' -e 's/^gamma = \[10, 30\]$/gamma = [10]/' \
+  -e 's/^duration = 4.0$/duration = 40.0/' sweep.toml >hand.toml
+"$tool" sweep hand.toml --dir hand --jobs 1 --quiet >/dev/null 2>hand.err &
 sweep_pid=$!
 running_point() { compgen -G "hand/runs/*.h5.checkpoint" >/dev/null; }
 check "the sweep starts a point" wait_for 60 running_point
@@ -94,7 +97,7 @@ point=${point%.checkpoint}
 expect_error "a run by hand of a running sweep point" "$point is being written by process" \
   run hand/scene.toml --out "$point" --resume --quiet
 wait $sweep_pid
-check "... the sweep still ends with every point done (exit 0)" test $? -eq 0
+check "... the sweep still ends with its point done (exit 0)" test $? -eq 0
 
 # Two sweeps at once on one folder.
 "$tool" sweep sweep.toml --dir both --jobs 1 --json --quiet >a.json 2>a.err &
