@@ -231,9 +231,10 @@ bool VerletList::stale_at(const state::Coords& q, const state::Coords* v, double
   // is one pass over 2N doubles, two grains at a time, no branch (moved_far_plain). If some
   // grain reads as far (about once per list life, or a grain whose x was wrapped or shifted since the
   // build: never in a run, where q is wrapped only at a rebuild, when q_built_ is taken) the
-  // check is made again with Box::dx. No early exit; !(d² <= limit²) also catches NaN. On the
-  // calling thread even with a team: another core reading q and v, just written by the
-  // stepper, costs the next loops more than it saves.
+  // check is made again with Box::dx. No early exit; !(d² <= limit²) also catches NaN. On a
+  // team the first pass is cut into the stepper's blocks (parallel::block_of: each thread reads
+  // the lines it has just written) and the answers OR-ed, which does not depend on the cut;
+  // the rare second pass stays on the calling thread.
   const double Lx = box_.Lx;
   const double *x = now.x.data(), *y = now.y.data(), *x0 = then.x.data(), *y0 = then.y.data();
   const double* vx = v != nullptr ? v->data() : nullptr;
@@ -256,7 +257,18 @@ bool VerletList::stale_at(const state::Coords& q, const state::Coords* v, double
     }
     return moved_far != 0;
   };
-  if (limit < 0.5 * Lx && !moved_far_plain(x, y, x0, y0, vx, vy, dt, n, limit2)) return false;
+  const auto any_moved_far_plain = [&]() {
+    const std::size_t chunks = team_ == nullptr ? 1 : team_->size();
+    if (chunks == 1) return moved_far_plain(x, y, x0, y0, vx, vy, dt, n, limit2);
+    bool far[parallel::ThreadTeam::kMaxSize] = {};
+    team_->run(chunks, [&](std::size_t c) noexcept {
+      const auto [b, e] = parallel::block_of(n, chunks, c);
+      far[c] = moved_far_plain(x + b, y + b, x0 + b, y0 + b, vx == nullptr ? nullptr : vx + b,
+                               vy == nullptr ? nullptr : vy + b, dt, e - b, limit2);
+    });
+    return std::any_of(far, far + chunks, [](bool f) { return f; });
+  };
+  if (limit < 0.5 * Lx && !any_moved_far_plain()) return false;
   return moved_far_exact();
 }
 

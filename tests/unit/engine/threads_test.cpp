@@ -14,6 +14,7 @@
 #include <cstring>
 #include <random>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "dilatancy/contact/hertz.hpp"
@@ -22,6 +23,7 @@
 #include "dilatancy/dynamics/half_step_verlet.hpp"
 #include "dilatancy/dynamics/scene_geometry.hpp"
 #include "dilatancy/dynamics/simulation.hpp"
+#include "dilatancy/neighbor/verlet_list.hpp"
 #include "dilatancy/parallel/thread_team.hpp"
 #include "dilatancy/scene/walls.hpp"
 
@@ -128,9 +130,10 @@ struct Outcome {
 };
 
 template <class Law, class Stepper>
-Outcome run(const Scene& sc, Law law, std::size_t threads, int steps, double drag) {
+Outcome run(const Scene& sc, Law law, std::size_t threads, int steps, double drag, std::int64_t sort_every = 0) {
   Simulation<Law, Stepper> sim(sc.geometry, law, 1e-4, 0.1, sc.q, sc.v);
   sim.set_threads(threads);
+  sim.set_sort_every(sort_every);
   EXPECT_EQ(sim.threads(), threads);
   if (drag != 0.0) sim.set_drag(drag);
   Outcome o;
@@ -199,19 +202,59 @@ TEST(Threads, HertzWithTheOdeintStepperAndDragIsBitwiseTheSame) {
 TEST(Threads, WideLayerWithManyForceBlocksIsBitwiseTheSame) {
   // 2400 grains (24 rows of 100), ~7000 listed grain pairs: the force loop's blocks of 256
   // pairs (granular_system.hpp) and the team's range bounds fall at many places, never on
-  // each other by design. 300 steps: a few list builds (each a new cut).
+  // each other by design. 300 steps: a few list builds (each a new cut). Also in cell order
+  // (sort_every = 10, the scene default), where the index blocks of the stepper's chunks are
+  // about the force ranges' grains.
   const Scene sc = compressed_sheared_layer(23, 24, 100, 2.0);
   const dilatancy::contact::Hooke law{2e5, 10.0};
-  const Outcome one = run<dilatancy::contact::Hooke, HalfStep>(sc, law, 1, 300, 0.0);
-  EXPECT_GE(one.rebuilds, 2u);
-  EXPECT_GT(one.pairs.size() / 2, 6000u);
+  for (const std::int64_t sort_every : {0, 10}) {
+    const Outcome one = run<dilatancy::contact::Hooke, HalfStep>(sc, law, 1, 300, 0.0, sort_every);
+    EXPECT_GE(one.rebuilds, 2u);
+    EXPECT_GT(one.pairs.size() / 2, 6000u);
+    for (const std::size_t threads : {2u, 3u}) {
+      const Outcome many = run<dilatancy::contact::Hooke, HalfStep>(sc, law, threads, 300, 0.0, sort_every);
+      const std::string what = std::to_string(threads) + " threads, sort_every " + std::to_string(sort_every);
+      EXPECT_GT(many.deferred, 0u) << what;
+      EXPECT_TRUE(same_bits(one.q, many.q)) << what << ": positions differ";
+      EXPECT_TRUE(same_bits(one.v, many.v)) << what << ": velocities differ";
+      EXPECT_TRUE(same_bits(one.account, many.account)) << what << ": energy account differs";
+      EXPECT_TRUE(same_bits(one.pairs, many.pairs)) << what << ": neighbour list differs";
+    }
+  }
+}
+
+TEST(Threads, StalenessCheckCutIntoBlocksAnswersAsOnOneThread) {
+  // The check's first pass runs per index block on a team (verlet_list.cpp) and ORs the
+  // answers. One grain moved just past or just short of the limit (0.49 skin: skin/2 less the
+  // look-ahead margin, the piston where it was built), or made NaN, at the edges of the blocks
+  // of 2 and 3 threads: the answer must be one thread's. 195 grains, so that the cuts (97;
+  // 65, 130) fall inside the SSE2 loop's pairs of grains and the blocks have scalar tails.
+  const Scene sc = compressed_sheared_layer(3, 15, 13, 0.0);
+  const std::size_t n = sc.geometry.grain_count();
+  ASSERT_EQ(n, 195u);
+  constexpr double skin = 0.1;
+  const double X = sc.q[2 * n], Y = sc.q[2 * n + 1];
+  const Coords still(sc.q.size(), 0.0);
   for (const std::size_t threads : {2u, 3u}) {
-    const Outcome many = run<dilatancy::contact::Hooke, HalfStep>(sc, law, threads, 300, 0.0);
-    EXPECT_GT(many.deferred, 0u) << threads << " threads";
-    EXPECT_TRUE(same_bits(one.q, many.q)) << threads << " threads: positions differ";
-    EXPECT_TRUE(same_bits(one.v, many.v)) << threads << " threads: velocities differ";
-    EXPECT_TRUE(same_bits(one.account, many.account)) << threads << " threads: energy account differs";
-    EXPECT_TRUE(same_bits(one.pairs, many.pairs)) << threads << " threads: neighbour list differs";
+    ThreadTeam team(threads);
+    dilatancy::neighbor::VerletList alone(skin), on_team(skin);
+    on_team.set_team(&team);
+    for (auto* list : {&alone, &on_team})
+      list->rebuild(sc.q, sc.geometry.grains, sc.geometry.box, sc.geometry.bottom, sc.geometry.top, X, Y);
+    for (const std::size_t k : {std::size_t{0}, std::size_t{64}, std::size_t{65}, std::size_t{96},
+                                std::size_t{97}, std::size_t{98}, std::size_t{129}, std::size_t{130},
+                                n - 2, n - 1}) {
+      for (const std::size_t component : {k, n + k}) {
+        for (const double moved : {0.4899 * skin, 0.4901 * skin, std::nan("")}) {
+          Coords q = sc.q;
+          q[component] += moved;
+          const bool expected = alone.is_stale_for_next_step(q, still, 1e-4, X, Y);
+          EXPECT_EQ(expected, !(moved <= 0.49 * skin)) << "grain " << k << ", moved " << moved;
+          EXPECT_EQ(on_team.is_stale_for_next_step(q, still, 1e-4, X, Y), expected)
+              << threads << " threads, grain " << k << ", moved " << moved;
+        }
+      }
+    }
   }
 }
 

@@ -26,17 +26,19 @@
 ///   - after the run the calling thread copies each later range's sums into a, adds its
 ///     deferred list, range by range, and then the wall list: the same additions, in the same
 ///     order, as one loop over the lists;
-///   - the piston's entries and the last, element-wise loop (mass, gravity, drag) follow on
-///     the calling thread, as on one thread.
+///   - the piston's entries follow on the calling thread, then the last, element-wise loop
+///     (mass, gravity, drag) in the team's index blocks, and the drag power's sum on the
+///     calling thread, as on one thread.
 /// The cut only decides who does what, never the order of an addition: any cut gives the same
 /// bits (threads_test.cpp compares 1, 2 and 3 threads).
 ///
 /// Memory: unless the Simulation renumbers them in cell order (integrator.sort_every,
 /// simulation.hpp), the grains are stored in insertion order, not in space, so the grains of one
-/// range are spread over every cache line of q, v and a. Only the calling thread writes a, and a
-/// later range reads positions and velocities from its own compact copy (gathered, in slot
-/// order, by the calling thread before the run) rather than from q and v: a line just written
-/// by one core and then read at random by another stalls both (measured, docs/performance.md).
+/// range are spread over every cache line of q, v and a. Only range 0 and the calling thread's
+/// merge write a's sums, and a later range reads positions and velocities from its own compact
+/// copy, which it gathers itself at the start of its chunk: in cell order its grains are mostly
+/// in the index block its thread has just drifted (the stepper's and the last element-wise
+/// pass's cut, parallel::block_of), so those reads stay in that core's cache.
 ///
 /// This needs the compiler not to contract a·b + c into an FMA in one path and not in the
 /// other; the build passes -ffp-contract=off.
@@ -51,7 +53,6 @@
 #include "dilatancy/contact/contact.hpp"
 #include "dilatancy/dynamics/scene_geometry.hpp"
 #include "dilatancy/neighbor/verlet_list.hpp"
-#include "dilatancy/parallel/streaming.hpp"
 #include "dilatancy/parallel/thread_team.hpp"
 #include "dilatancy/state/state.hpp"
 
@@ -97,9 +98,20 @@ class GranularSystem {
     add_piston_entries(v, a, totals);
 
     const double inverse_mass = 1.0 / s.grains.mass;
-    for (std::size_t i = 0; i < n; ++i) {
-      g.acc.x[i] = g.acc.x[i] * inverse_mass - drag_ * g.w.x[i];
-      g.acc.y[i] = g.acc.y[i] * inverse_mass - s.g - drag_ * g.w.y[i];
+    const auto scale = [&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) {
+        g.acc.x[i] = g.acc.x[i] * inverse_mass - drag_ * g.w.x[i];
+        g.acc.y[i] = g.acc.y[i] * inverse_mass - s.g - drag_ * g.w.y[i];
+      }
+    };
+    if (team_ == nullptr || team_->size() == 1) {
+      scale(0, n);
+    } else {  // element-wise: cut into the stepper's blocks (parallel::block_of)
+      const std::size_t chunks = team_->size();
+      team_->run(chunks, [&](std::size_t c) noexcept {
+        const auto [begin, end] = parallel::block_of(n, chunks, c);
+        scale(begin, end);
+      });
     }
     if (drag_ != 0.0) {
       double v2 = 0.0;
@@ -438,15 +450,6 @@ class GranularSystem {
     if (++sp.stamp == 0) sp.stamp = 1;  // 0 is a fresh signal's value
     const std::uint32_t stamp = sp.stamp;
     const std::size_t last = sp.ranges - 1;
-    // The compact copies, gathered here: q and v stay in this core's cache (see the header).
-    for (std::size_t r = 1; r < sp.ranges; ++r) {
-      RangeScratch& rs = sp.scratch[r];
-      parallel::gather_streaming(rs.grain, g.p.x.data(), rs.qx.data());
-      parallel::gather_streaming(rs.grain, g.p.y.data(), rs.qy.data());
-      parallel::gather_streaming(rs.grain, g.w.x.data(), rs.vx.data());
-      parallel::gather_streaming(rs.grain, g.w.y.data(), rs.vy.data());
-    }
-    parallel::streaming_fence();
     const auto& gg = neighbors_.grain_pairs();
     // noexcept: a later range waits for the earlier one's signal, so none may leave early.
     team_->run(sp.ranges, [&](std::size_t range) noexcept {
@@ -464,6 +467,15 @@ class GranularSystem {
         sp.n_walls = walls.n;
         sp.wall_totals = wall_totals;
         return;
+      }
+      // Its compact copy, gathered by the range itself: with the grains in cell order most of
+      // its grains are in the block this thread has just drifted (parallel::block_of).
+      for (std::size_t slot = 0; slot < rs.grain.size(); ++slot) {
+        const std::uint32_t i = rs.grain[slot];
+        rs.qx[slot] = g.p.x[i];
+        rs.qy[slot] = g.p.y[i];
+        rs.vx[slot] = g.w.x[i];
+        rs.vy[slot] = g.w.y[i];
       }
       const Views mine{{std::span<const double>(rs.qx), std::span<const double>(rs.qy)},
                        {std::span<const double>(rs.vx), std::span<const double>(rs.vy)},

@@ -17,6 +17,13 @@
 /// std::ref (odeint takes it by value), the state a std::pair of references to q and v, laid out
 /// [x_0..x_{n-1} | y_0..y_{n-1}] (STYLE P3). The acceleration is stored between steps; call
 /// reset() whenever the force field changes outside the stepper (STYLE P4).
+///
+/// On a thread team (set_team, integrator.threads) the two element-wise passes run in chunks,
+/// one per member, cut by parallel::block_of over the grain blocks of the engine's layout
+/// [x | y | rest]: chunk c updates its block of x, its block of y, and the last chunk the rest
+/// (the piston's entries). Each element gets the same operations as in the odeint algebra's
+/// loop, so the bits do not depend on the team (threads_test.cpp).
+#include <cstddef>
 #include <type_traits>
 #include <utility>
 
@@ -29,6 +36,8 @@
 #include <boost/numeric/odeint/util/resizer.hpp>
 #include <boost/numeric/odeint/util/state_wrapper.hpp>
 #include <boost/numeric/odeint/util/unwrap_reference.hpp>
+
+#include "dilatancy/parallel/thread_team.hpp"
 
 namespace dilatancy::dynamics {
 
@@ -94,11 +103,28 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
     auto& algebra = algebra_stepper_base_type::m_algebra;
     using Sum2 = typename operations_type::template scale_sum2<value_type, time_type>;
 
-    // v_half, then q(t + dt), in one pass over the elements.
-    algebra.for_each5(vout, vin, ain, qout, qin, KickDrift<Sum2>{Sum2(one, one_half * dt), Sum2(one, dt)});
+    const KickDrift<Sum2> kick_drift{Sum2(one, one_half * dt), Sum2(one, dt)};
+    const Sum2 kick(one, one_half * dt);
     typename odeint::unwrap_reference<System>::type& sys = system;
+    if (on_team(vout)) {
+      for_each_on_team(kick_drift, vout, vin, ain, qout, qin);
+      sys(qout, std::as_const(vout), aout, t + dt);
+      for_each_on_team(kick, vout, vout, aout);
+      return;
+    }
+    // v_half, then q(t + dt), in one pass over the elements.
+    algebra.for_each5(vout, vin, ain, qout, qin, kick_drift);
     sys(qout, std::as_const(vout), aout, t + dt);  // A(q(t+dt), v_half)
-    algebra.for_each3(vout, vout, aout, Sum2(one, one_half * dt));
+    algebra.for_each3(vout, vout, aout, kick);
+  }
+
+  /// The element-wise passes on this team from now on (nullptr: the odeint algebra, on the
+  /// calling thread), for states laid out [block | block | rest] (see the header comment); the
+  /// team must outlive the steps. Any block ≤ size/2 updates every element once, so block
+  /// only decides who updates what (a state shorter than 2 blocks takes the algebra's loop).
+  void set_team(parallel::ThreadTeam* team, std::size_t block) noexcept {
+    team_ = team;
+    block_ = block;
   }
 
   /// v_half = v + ½ a dt and then q + v_half dt for one element: the step's first two
@@ -177,6 +203,24 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
     do_step(system, q, v, a_.m_v, q, v, a_.m_v, t, dt);
   }
 
+  template <class State>
+  [[nodiscard]] bool on_team(const State& x) const noexcept {
+    return team_ != nullptr && team_->size() > 1 && 2 * block_ <= x.size();
+  }
+
+  /// op(x_0[i], x_1[i], …) for every element i, in the team's chunks.
+  template <class Op, class First, class... Rest>
+  void for_each_on_team(const Op& op, First& first, Rest&... rest) const {
+    const std::size_t size = first.size(), block = block_, chunks = team_->size();
+    team_->run(chunks, [&](std::size_t c) {
+      const auto [begin, end] = parallel::block_of(block, chunks, c);
+      for (std::size_t i = begin; i < end; ++i) op(first[i], rest[i]...);
+      for (std::size_t i = block + begin; i < block + end; ++i) op(first[i], rest[i]...);
+      if (c + 1 == chunks)
+        for (std::size_t i = 2 * block; i < size; ++i) op(first[i], rest[i]...);
+    });
+  }
+
   template <class StateIn>
   bool resize_impl(const StateIn& x) {
     return odeint::adjust_size_by_resizeability(
@@ -184,6 +228,8 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
   }
 
   resizer_type resizer_;
+  parallel::ThreadTeam* team_ = nullptr;  // not owned; nullptr: one thread
+  std::size_t block_ = 0;                 // the grain count of the state's layout
   bool first_call_ = true;
   wrapped_acceleration_type a_;
 };

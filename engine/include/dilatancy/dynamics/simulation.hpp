@@ -4,12 +4,13 @@
 /// scene's constants between steps and call forces_changed().
 ///
 /// Threads (integrator.threads): set_threads(T) gives the step a persistent team of T threads,
-/// shared by the force evaluation (granular_system.hpp) and the neighbour search at a list
-/// rebuild (verlet_list.hpp). The element-wise updates of the stepper, the staleness check,
-/// the piston, the CVODE sub-steps and the energy account stay on the calling thread: they
-/// write or read every grain's line, and another core touching those lines costs more than it
-/// saves (docs/performance.md, "Two threads"). Each part keeps the order of its sums, so a run
-/// is the same bit for bit with any T.
+/// shared by the force evaluation (granular_system.hpp), the staleness check and the
+/// neighbour search at a list rebuild (verlet_list.hpp), and HalfStepVerlet's element-wise
+/// updates. The loops over grains are cut into equal index blocks (parallel::block_of), which
+/// with the grains in cell order (below) are about the force ranges, so each thread mostly
+/// touches its own cache lines. The piston, the CVODE sub-steps, the energy account and
+/// odeint's velocity_verlet stay on the calling thread. Each part keeps the order of its sums,
+/// so a run is the same bit for bit with any T (docs/performance.md, "Two threads").
 ///
 /// Spatial order (integrator.sort_every = K, set_sort_every): at the first list rebuild and
 /// then at every K-th, the grains are renumbered in the order the cell list walks its cells
@@ -313,6 +314,8 @@ class Simulation {
         threads == 1 ? nullptr : std::make_unique<parallel::ThreadTeam>(threads);
     system_.set_team(team.get());
     neighbors_.set_team(team.get());
+    if constexpr (requires { stepper_.set_team(team.get(), std::size_t{0}); })
+      stepper_.set_team(team.get(), geometry_.grain_count());
     team_ = std::move(team);  // the old team ends here, after nobody refers to it
   }
   [[nodiscard]] std::size_t threads() const noexcept { return team_ ? team_->size() : 1; }

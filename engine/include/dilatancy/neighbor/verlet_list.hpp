@@ -75,9 +75,10 @@ class VerletList {
   [[nodiscard]] double built_piston_y() const noexcept { return piston_y_built_; }
   [[nodiscard]] const CellList& cells() const noexcept { return cells_; }
 
-  /// Search the grain pairs on this team at every rebuild from now on (nullptr or a team of 1:
-  /// on the calling thread); the team must outlive the calls. The lists are the same, pair for
-  /// pair: the search is cut by cells and the pieces joined in cell order.
+  /// Search the grain pairs on this team at every rebuild, and make the staleness check's
+  /// first pass on it, from now on (nullptr or a team of 1: on the calling thread); the team
+  /// must outlive the calls. The lists are the same, pair for pair: the search is cut by cells
+  /// and the pieces joined in cell order; the check ORs per-block answers.
   void set_team(parallel::ThreadTeam* team) noexcept { team_ = team; }
 
  private:

@@ -22,6 +22,7 @@
 #include <mutex>
 #include <thread>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 namespace dilatancy::parallel {
@@ -44,6 +45,15 @@ class Signal {
  private:
   std::atomic<std::uint32_t> stamp_{0};
 };
+
+/// Chunk c of `chunks` equal blocks of [0, n): [first, second). The element-wise loops of a
+/// step (stepper updates, staleness check, the acceleration's last pass) cut the grain indices
+/// this way; with the grains in cell order (integrator.sort_every) block c is about the grains
+/// force range c owns, so each thread mostly touches the cache lines it wrote last.
+[[nodiscard]] constexpr std::pair<std::size_t, std::size_t> block_of(std::size_t n, std::size_t chunks,
+                                                                     std::size_t c) noexcept {
+  return {n * c / chunks, n * (c + 1) / chunks};
+}
 
 class ThreadTeam {
  public:
