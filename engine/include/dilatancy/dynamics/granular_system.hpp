@@ -23,12 +23,12 @@
 ///     in its own buffer, appends the others, (g, ±F·n), to its deferred list, and keeps its
 ///     dissipation terms in order; it then waits for range r − 1 and subtracts its terms, in
 ///     order, from the sum through range r − 1;
-///   - after the run the calling thread copies each later range's sums into a, adds its
-///     deferred list, range by range, and then the wall list: the same additions, in the same
-///     order, as one loop over the lists;
-///   - the piston's entries follow on the calling thread, then the last, element-wise loop
-///     (mass, gravity, drag) in the team's index blocks, and the drag power's sum on the
-///     calling thread, as on one thread.
+///   - a second run completes, in chunk c, the grains range c owns: it copies range c's sums
+///     into a (c ≥ 1), adds what later ranges deferred to them, range by range, then their
+///     wall contributions, and makes them accelerations (mass, gravity, drag): per grain the
+///     same additions, in the same order, as one loop over the lists;
+///   - the piston's entries and the drag power's sum follow on the calling thread, as on
+///     one thread.
 /// The cut only decides who does what, never the order of an addition: any cut gives the same
 /// bits (threads_test.cpp compares 1, 2 and 3 threads).
 ///
@@ -83,7 +83,8 @@ class GranularSystem {
     const Views g{state::components(q, n), state::components(v, n), state::components(a, n),
                   s.grains.radius.data()};
     ForceTotals totals;
-    if (team_ == nullptr || team_->size() == 1) {
+    const bool on_team = team_ != nullptr && team_->size() > 1;
+    if (!on_team) {
       for (std::size_t i = 0; i < n; ++i) g.acc.x[i] = g.acc.y[i] = 0.0;
       DirectSink direct{g.acc};
       const auto& gg = neighbors_.grain_pairs();
@@ -93,25 +94,12 @@ class GranularSystem {
       for_each_wall_contact(q, v, g, walls, totals);
       last_deferred_ = 0;
     } else {
-      add_contacts_on_team(q, v, g, totals);
+      add_contacts_on_team(q, v, g, totals);  // and the last pass below, per range
     }
     add_piston_entries(v, a, totals);
-
-    const double inverse_mass = 1.0 / s.grains.mass;
-    const auto scale = [&](std::size_t begin, std::size_t end) {
-      for (std::size_t i = begin; i < end; ++i) {
-        g.acc.x[i] = g.acc.x[i] * inverse_mass - drag_ * g.w.x[i];
-        g.acc.y[i] = g.acc.y[i] * inverse_mass - s.g - drag_ * g.w.y[i];
-      }
-    };
-    if (team_ == nullptr || team_->size() == 1) {
-      scale(0, n);
-    } else {  // element-wise: cut into the stepper's blocks (parallel::block_of)
-      const std::size_t chunks = team_->size();
-      team_->run(chunks, [&](std::size_t c) noexcept {
-        const auto [begin, end] = parallel::block_of(n, chunks, c);
-        scale(begin, end);
-      });
+    if (!on_team) {
+      const double inverse_mass = 1.0 / s.grains.mass;
+      for (std::size_t i = 0; i < n; ++i) to_acceleration(g, i, inverse_mass);
     }
     if (drag_ != 0.0) {
       double v2 = 0.0;
@@ -262,6 +250,13 @@ class GranularSystem {
                                                   drag_ * Y_dot
                                             : 0.0;
     if (integrated_here) totals.drag_power += drag_ * s.piston_mass * Y_dot * Y_dot;
+  }
+
+  /// The last, element-wise pass of grain i, once its force sum is complete: a = F/m − g ŷ − η v
+  /// (inverse_mass = 1/m, hoisted by the caller out of its loop).
+  void to_acceleration(const Views& g, std::size_t i, double inverse_mass) const noexcept {
+    g.acc.x[i] = g.acc.x[i] * inverse_mass - drag_ * g.w.x[i];
+    g.acc.y[i] = g.acc.y[i] * inverse_mass - geometry_.g - drag_ * g.w.y[i];
   }
 
   /// One thread, or range 0 of a team: straight into a.
@@ -496,24 +491,34 @@ class GranularSystem {
       rs.dissipation_through = dissipation;
       rs.complete.raise(stamp);
     });
-    // The merge, in range order, on the calling thread (the only writer of a).
-    for (std::size_t r = 1; r < sp.ranges; ++r) {
-      const RangeScratch& rs = sp.scratch[r];
-      for (std::size_t slot = 0; slot < rs.owned; ++slot) {
-        g.acc.x[rs.grain[slot]] = rs.sum_x[slot];
-        g.acc.y[rs.grain[slot]] = rs.sum_y[slot];
+    // The merge, a second run: chunk c completes the grains range c owns, each in the one-
+    // thread order (its own sum, then what later ranges deferred to it, in range order, then
+    // the walls), and makes them accelerations. A grain's contributions all come from one
+    // chunk, and chunk c writes only its range's grains: no order changes, no line is written
+    // by two chunks at once except where two ranges' grains share one.
+    team_->run(sp.ranges, [&](std::size_t c) noexcept {
+      const RangeScratch& mine = sp.scratch[c];
+      for (std::size_t slot = 0; slot < (c == 0 ? 0 : mine.owned); ++slot) {
+        g.acc.x[mine.grain[slot]] = mine.sum_x[slot];
+        g.acc.y[mine.grain[slot]] = mine.sum_y[slot];
       }
-      for (std::size_t k = 0; k < rs.n_deferred; ++k) {
-        const Deferred& d = rs.deferred[k];
-        g.acc.x[d.grain] += d.fx;
-        g.acc.y[d.grain] += d.fy;
+      const auto add_if_mine = [&](const Deferred* d, std::size_t count) {
+        for (std::size_t k = 0; k < count; ++k) {
+          if (sp.owner[d[k].grain] != c) continue;
+          g.acc.x[d[k].grain] += d[k].fx;
+          g.acc.y[d[k].grain] += d[k].fy;
+        }
+      };
+      for (std::size_t r = c + 1; r < sp.ranges; ++r)  // only a later range defers to range c
+        add_if_mine(sp.scratch[r].deferred.data(), sp.scratch[r].n_deferred);
+      add_if_mine(sp.walls.data(), sp.n_walls);
+      const double inverse_mass = 1.0 / geometry_.grains.mass;
+      if (c == 0) {
+        for (const std::uint32_t i : mine.zeroes) to_acceleration(g, i, inverse_mass);
+      } else {
+        for (std::size_t slot = 0; slot < mine.owned; ++slot) to_acceleration(g, mine.grain[slot], inverse_mass);
       }
-    }
-    for (std::size_t k = 0; k < sp.n_walls; ++k) {
-      const Deferred& d = sp.walls[k];
-      g.acc.x[d.grain] += d.fx;
-      g.acc.y[d.grain] += d.fy;
-    }
+    });
     totals.dissipation_grain_grain = sp.scratch[last].dissipation_through;
     totals.piston_force_x = sp.wall_totals.piston_force_x;
     totals.piston_force_y = sp.wall_totals.piston_force_y;
