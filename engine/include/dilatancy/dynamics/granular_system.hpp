@@ -34,8 +34,8 @@
 ///
 /// Memory: unless the Simulation renumbers them in cell order (integrator.sort_every,
 /// simulation.hpp), the grains are stored in insertion order, not in space, so the grains of one
-/// range are spread over every cache line of q, v and a. Only range 0 and the calling thread's
-/// merge write a's sums, and a later range reads positions and velocities from its own compact
+/// range are spread over every cache line of q, v and a. In the force run only range 0 writes
+/// a (its own grains), and a later range reads positions and velocities from its own compact
 /// copy, which it gathers itself at the start of its chunk: in cell order its grains are mostly
 /// in the index block its thread has just drifted (the stepper's and the last element-wise
 /// pass's cut, parallel::block_of), so those reads stay in that core's cache.
