@@ -23,20 +23,22 @@
 ///     in its own buffer, appends the others, (g, ±F·n), to its deferred list, and keeps its
 ///     dissipation terms in order; it then waits for range r − 1 and subtracts its terms, in
 ///     order, from the sum through range r − 1;
-///   - after the run the calling thread copies each later range's sums into a, adds its
-///     deferred list, range by range, and then the wall list: the same additions, in the same
-///     order, as one loop over the lists;
-///   - the piston's entries and the last, element-wise loop (mass, gravity, drag) follow on
-///     the calling thread, as on one thread.
+///   - a second run completes, in chunk c, the grains range c owns: it copies range c's sums
+///     into a (c ≥ 1), adds what later ranges deferred to them, range by range, then their
+///     wall contributions, and makes them accelerations (mass, gravity, drag): per grain the
+///     same additions, in the same order, as one loop over the lists;
+///   - the piston's entries and the drag power's sum follow on the calling thread, as on
+///     one thread.
 /// The cut only decides who does what, never the order of an addition: any cut gives the same
 /// bits (threads_test.cpp compares 1, 2 and 3 threads).
 ///
 /// Memory: unless the Simulation renumbers them in cell order (integrator.sort_every,
 /// simulation.hpp), the grains are stored in insertion order, not in space, so the grains of one
-/// range are spread over every cache line of q, v and a. Only the calling thread writes a, and a
-/// later range reads positions and velocities from its own compact copy (gathered, in slot
-/// order, by the calling thread before the run) rather than from q and v: a line just written
-/// by one core and then read at random by another stalls both (measured, docs/performance.md).
+/// range are spread over every cache line of q, v and a. In the force run only range 0 writes
+/// a (its own grains), and a later range reads positions and velocities from its own compact
+/// copy, which it gathers itself at the start of its chunk: in cell order its grains are mostly
+/// in the index block its thread has just drifted (the stepper's and the last element-wise
+/// pass's cut, parallel::block_of), so those reads stay in that core's cache.
 ///
 /// This needs the compiler not to contract a·b + c into an FMA in one path and not in the
 /// other; the build passes -ffp-contract=off.
@@ -51,7 +53,6 @@
 #include "dilatancy/contact/contact.hpp"
 #include "dilatancy/dynamics/scene_geometry.hpp"
 #include "dilatancy/neighbor/verlet_list.hpp"
-#include "dilatancy/parallel/streaming.hpp"
 #include "dilatancy/parallel/thread_team.hpp"
 #include "dilatancy/state/state.hpp"
 
@@ -82,7 +83,8 @@ class GranularSystem {
     const Views g{state::components(q, n), state::components(v, n), state::components(a, n),
                   s.grains.radius.data()};
     ForceTotals totals;
-    if (team_ == nullptr || team_->size() == 1) {
+    const bool on_team = team_ != nullptr && team_->size() > 1;
+    if (!on_team) {
       for (std::size_t i = 0; i < n; ++i) g.acc.x[i] = g.acc.y[i] = 0.0;
       DirectSink direct{g.acc};
       const auto& gg = neighbors_.grain_pairs();
@@ -92,14 +94,12 @@ class GranularSystem {
       for_each_wall_contact(q, v, g, walls, totals);
       last_deferred_ = 0;
     } else {
-      add_contacts_on_team(q, v, g, totals);
+      add_contacts_on_team(q, v, g, totals);  // and the last pass below, per range
     }
     add_piston_entries(v, a, totals);
-
-    const double inverse_mass = 1.0 / s.grains.mass;
-    for (std::size_t i = 0; i < n; ++i) {
-      g.acc.x[i] = g.acc.x[i] * inverse_mass - drag_ * g.w.x[i];
-      g.acc.y[i] = g.acc.y[i] * inverse_mass - s.g - drag_ * g.w.y[i];
+    if (!on_team) {
+      const double inverse_mass = 1.0 / s.grains.mass;
+      for (std::size_t i = 0; i < n; ++i) to_acceleration(g, i, inverse_mass);
     }
     if (drag_ != 0.0) {
       double v2 = 0.0;
@@ -250,6 +250,13 @@ class GranularSystem {
                                                   drag_ * Y_dot
                                             : 0.0;
     if (integrated_here) totals.drag_power += drag_ * s.piston_mass * Y_dot * Y_dot;
+  }
+
+  /// The last, element-wise pass of grain i, once its force sum is complete: a = F/m − g ŷ − η v
+  /// (inverse_mass = 1/m, hoisted by the caller out of its loop).
+  void to_acceleration(const Views& g, std::size_t i, double inverse_mass) const noexcept {
+    g.acc.x[i] = g.acc.x[i] * inverse_mass - drag_ * g.w.x[i];
+    g.acc.y[i] = g.acc.y[i] * inverse_mass - geometry_.g - drag_ * g.w.y[i];
   }
 
   /// One thread, or range 0 of a team: straight into a.
@@ -438,15 +445,6 @@ class GranularSystem {
     if (++sp.stamp == 0) sp.stamp = 1;  // 0 is a fresh signal's value
     const std::uint32_t stamp = sp.stamp;
     const std::size_t last = sp.ranges - 1;
-    // The compact copies, gathered here: q and v stay in this core's cache (see the header).
-    for (std::size_t r = 1; r < sp.ranges; ++r) {
-      RangeScratch& rs = sp.scratch[r];
-      parallel::gather_streaming(rs.grain, g.p.x.data(), rs.qx.data());
-      parallel::gather_streaming(rs.grain, g.p.y.data(), rs.qy.data());
-      parallel::gather_streaming(rs.grain, g.w.x.data(), rs.vx.data());
-      parallel::gather_streaming(rs.grain, g.w.y.data(), rs.vy.data());
-    }
-    parallel::streaming_fence();
     const auto& gg = neighbors_.grain_pairs();
     // noexcept: a later range waits for the earlier one's signal, so none may leave early.
     team_->run(sp.ranges, [&](std::size_t range) noexcept {
@@ -464,6 +462,15 @@ class GranularSystem {
         sp.n_walls = walls.n;
         sp.wall_totals = wall_totals;
         return;
+      }
+      // Its compact copy, gathered by the range itself: with the grains in cell order most of
+      // its grains are in the block this thread has just drifted (parallel::block_of).
+      for (std::size_t slot = 0; slot < rs.grain.size(); ++slot) {
+        const std::uint32_t i = rs.grain[slot];
+        rs.qx[slot] = g.p.x[i];
+        rs.qy[slot] = g.p.y[i];
+        rs.vx[slot] = g.w.x[i];
+        rs.vy[slot] = g.w.y[i];
       }
       const Views mine{{std::span<const double>(rs.qx), std::span<const double>(rs.qy)},
                        {std::span<const double>(rs.vx), std::span<const double>(rs.vy)},
@@ -484,24 +491,34 @@ class GranularSystem {
       rs.dissipation_through = dissipation;
       rs.complete.raise(stamp);
     });
-    // The merge, in range order, on the calling thread (the only writer of a).
-    for (std::size_t r = 1; r < sp.ranges; ++r) {
-      const RangeScratch& rs = sp.scratch[r];
-      for (std::size_t slot = 0; slot < rs.owned; ++slot) {
-        g.acc.x[rs.grain[slot]] = rs.sum_x[slot];
-        g.acc.y[rs.grain[slot]] = rs.sum_y[slot];
+    // The merge, a second run: chunk c completes the grains range c owns, each in the one-
+    // thread order (its own sum, then what later ranges deferred to it, in range order, then
+    // the walls), and makes them accelerations. A grain's contributions all come from one
+    // chunk, and chunk c writes only its range's grains: no order changes, no line is written
+    // by two chunks at once except where two ranges' grains share one.
+    team_->run(sp.ranges, [&](std::size_t c) noexcept {
+      const RangeScratch& mine = sp.scratch[c];
+      for (std::size_t slot = 0; slot < (c == 0 ? 0 : mine.owned); ++slot) {
+        g.acc.x[mine.grain[slot]] = mine.sum_x[slot];
+        g.acc.y[mine.grain[slot]] = mine.sum_y[slot];
       }
-      for (std::size_t k = 0; k < rs.n_deferred; ++k) {
-        const Deferred& d = rs.deferred[k];
-        g.acc.x[d.grain] += d.fx;
-        g.acc.y[d.grain] += d.fy;
+      const auto add_if_mine = [&](const Deferred* d, std::size_t count) {
+        for (std::size_t k = 0; k < count; ++k) {
+          if (sp.owner[d[k].grain] != c) continue;
+          g.acc.x[d[k].grain] += d[k].fx;
+          g.acc.y[d[k].grain] += d[k].fy;
+        }
+      };
+      for (std::size_t r = c + 1; r < sp.ranges; ++r)  // only a later range defers to range c
+        add_if_mine(sp.scratch[r].deferred.data(), sp.scratch[r].n_deferred);
+      add_if_mine(sp.walls.data(), sp.n_walls);
+      const double inverse_mass = 1.0 / geometry_.grains.mass;
+      if (c == 0) {
+        for (const std::uint32_t i : mine.zeroes) to_acceleration(g, i, inverse_mass);
+      } else {
+        for (std::size_t slot = 0; slot < mine.owned; ++slot) to_acceleration(g, mine.grain[slot], inverse_mass);
       }
-    }
-    for (std::size_t k = 0; k < sp.n_walls; ++k) {
-      const Deferred& d = sp.walls[k];
-      g.acc.x[d.grain] += d.fx;
-      g.acc.y[d.grain] += d.fy;
-    }
+    });
     totals.dissipation_grain_grain = sp.scratch[last].dissipation_through;
     totals.piston_force_x = sp.wall_totals.piston_force_x;
     totals.piston_force_y = sp.wall_totals.piston_force_y;
