@@ -107,7 +107,12 @@ assert np.abs(b[g + 'velocity/value'][-1] - a[g + 'velocity/value'][-1]).max() <
 "
 
 # --- kill and resume ----------------------------------------------------------------------
-long_args=(run "$scene" --quiet --set run.duration=40 --set run.checkpoint_interval=0.5)
+# 40 time units (about 2 s in a release build); under the sanitizers (DILATANCY_SANITIZED, set by
+# the sanitize test preset), which run ~10x slower, 8: the kills still land mid-run, and the
+# script's eight long runs stop being most of the ASan pass.
+long_duration=40
+[ -n "${DILATANCY_SANITIZED:-}" ] && long_duration=8
+long_args=(run "$scene" --quiet --set run.duration=$long_duration --set run.checkpoint_interval=0.5)
 "$tool" "${long_args[@]}" --out ref.h5 >/dev/null
 kills=0
 for delay in 0.4 0.9 1.3; do
@@ -134,13 +139,13 @@ rc=$?
 check "SIGTERM: exit 130 with a checkpoint" test "$rc" -eq 130 -a -e term.h5.checkpoint -a -e term.h5.partial -a ! -e term.h5
 "$tool" "${long_args[@]}" --out term.h5 --resume >/dev/null
 check "SIGTERM + resume: bitwise identical" $py compare.py ref.h5 term.h5
-"$tool" run "$scene" --quiet --set run.duration=40 --set run.checkpoint_interval=0.5 --out other.h5 >/dev/null 2>&1 &
+"$tool" "${long_args[@]}" --out other.h5 >/dev/null 2>&1 &
 pid=$!
 wait_for 120 test -e other.h5.checkpoint
 kill -KILL "$pid"
 wait "$pid" 2>/dev/null
 check "a resumed file is refused for another scene" bash -c "
-  '$tool' run '$scene' --quiet --set run.duration=40 --set shear.U=5 --out other.h5 --resume 2>&1 | grep -q 'written for another scene'"
+  '$tool' ${long_args[*]} --set shear.U=5 --out other.h5 --resume 2>&1 | grep -q 'written for another scene'"
 
 # The SUNDIALS piston: runs, and a run killed and resumed stays bitwise identical (its state
 # is (t, Y, Ydot) alone, restarted every step).
