@@ -115,17 +115,23 @@ void assign_from_text(const FieldRef& field, std::string_view text, std::string_
       field.target);
 }
 
+namespace {
+// format_double writes −0.0 as "-0", which TOML reads as the integer 0: the sign would be lost
+// in a scene written and read back (found by the scene_toml fuzzer's round-trip property).
+std::string toml_double(double v) { return v == 0.0 && std::signbit(v) ? "-0.0" : format_double(v); }
+}  // namespace
+
 std::string field_value_text(const FieldRef& field) {
   return std::visit(
       [](auto* target) -> std::string {
         using T = std::remove_pointer_t<decltype(target)>;
-        if constexpr (std::is_same_v<T, double>) return format_double(*target);
+        if constexpr (std::is_same_v<T, double>) return toml_double(*target);
         else if constexpr (std::is_same_v<T, std::optional<double>>)
-          return *target ? format_double(**target) : std::string();
+          return *target ? toml_double(**target) : std::string();
         else if constexpr (std::is_same_v<T, std::vector<double>>) {
           std::string out = "[";
           for (std::size_t i = 0; i < target->size(); ++i)
-            out += (i ? ", " : "") + format_double((*target)[i]);
+            out += (i ? ", " : "") + toml_double((*target)[i]);
           return out + "]";
         } else if constexpr (std::is_same_v<T, std::int64_t>) return std::to_string(*target);
         else if constexpr (std::is_same_v<T, bool>) return *target ? "true" : "false";
