@@ -50,6 +50,10 @@
 #include <utility>
 #include <vector>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "dilatancy/contact/contact.hpp"
 #include "dilatancy/dynamics/scene_geometry.hpp"
 #include "dilatancy/neighbor/verlet_list.hpp"
@@ -98,8 +102,17 @@ class GranularSystem {
     }
     add_piston_entries(v, a, totals);
     if (!on_team) {
-      const double inverse_mass = 1.0 / s.grains.mass;
-      for (std::size_t i = 0; i < n; ++i) to_acceleration(g, i, inverse_mass);
+      // The constants in locals and the arrays as restrict pointers: otherwise every store to a
+      // makes the compiler reload drag_ and g (they might alias), and the loop stays scalar.
+      const double inverse_mass = 1.0 / s.grains.mass, drag = drag_, gravity = s.g;
+      double* __restrict ax = g.acc.x.data();
+      double* __restrict ay = g.acc.y.data();
+      const double* __restrict vx = g.w.x.data();
+      const double* __restrict vy = g.w.y.data();
+      for (std::size_t i = 0; i < n; ++i) {
+        ax[i] = ax[i] * inverse_mass - drag * vx[i];
+        ay[i] = ay[i] * inverse_mass - gravity - drag * vy[i];
+      }
     }
     if (drag_ != 0.0) {
       double v2 = 0.0;
@@ -153,10 +166,6 @@ class GranularSystem {
     const scene::Box box = geometry_.box;  // a copy: the sink's stores cannot alias Lx
     const double* radius = g.radius;
     double dissipation = 0.0;
-    struct Touching {
-      std::uint32_t k;
-      double dx, dy, r2;
-    };
     constexpr std::size_t kBlock = 256;
     Touching touching[kBlock];
     for (std::size_t block = begin; block < end; block += kBlock) {
@@ -170,12 +179,12 @@ class GranularSystem {
         touching[count] = {static_cast<std::uint32_t>(k), dx, dy, r2};
         count += !(r2 >= reach * reach);  // NaN counts as touching, as the loop's `continue` did
       }
+      to_normals(touching, count);
       for (std::size_t c = 0; c < count; ++c) {
         const Touching& t = touching[c];
         const std::uint32_t i = first[t.k], j = second[t.k];
         const double reach = radius[i] + radius[j];
-        const double r = std::sqrt(t.r2);
-        const double nx = t.dx / r, ny = t.dy / r;
+        const double r = t.r2, nx = t.dx, ny = t.dy;  // after to_normals
         const double v_n = (g.w.x[i] - g.w.x[j]) * nx + (g.w.y[i] - g.w.y[j]) * ny;
         const contact::NormalForce f = law_.force({reach - r, v_n, radius[i] * radius[j] / reach});
         const double F = f.elastic + f.damping;
@@ -185,6 +194,41 @@ class GranularSystem {
       }
     }
     return dissipation;
+  }
+
+  /// A touching pair k of the force loop's first pass: its separation (dx, dy) and r², which
+  /// to_normals turns into the unit normal (nx, ny) and r in place.
+  struct Touching {
+    std::uint32_t k;
+    double dx, dy, r2;
+  };
+  static_assert(offsetof(Touching, dy) == offsetof(Touching, dx) + sizeof(double),
+                "to_normals loads (dx, dy) as one pair of doubles");
+
+  /// r = sqrt(r²), then (nx, ny) = (dx / r, dy / r), for the first count entries. Two pairs at a
+  /// time with SSE2 (baseline x86-64): one sqrtpd for both r and one divpd per pair's (dx, dy),
+  /// in place of two sqrtsd and four divsd: the divider is what the force loop waits on, and the
+  /// packed operations round each lane as the scalar ones do, so the bits are the same.
+  static void to_normals(Touching* touching, std::size_t count) noexcept {
+    std::size_t c = 0;
+#if defined(__SSE2__)
+    for (; c + 2 <= count; c += 2) {
+      Touching& a = touching[c];
+      Touching& b = touching[c + 1];
+      const __m128d r = _mm_sqrt_pd(_mm_set_pd(b.r2, a.r2));
+      _mm_storeu_pd(&a.dx, _mm_div_pd(_mm_loadu_pd(&a.dx), _mm_unpacklo_pd(r, r)));
+      _mm_storeu_pd(&b.dx, _mm_div_pd(_mm_loadu_pd(&b.dx), _mm_unpackhi_pd(r, r)));
+      _mm_storel_pd(&a.r2, r);
+      _mm_storeh_pd(&b.r2, r);
+    }
+#endif
+    for (; c < count; ++c) {
+      Touching& t = touching[c];
+      const double r = std::sqrt(t.r2);
+      t.dx /= r;
+      t.dy /= r;
+      t.r2 = r;
+    }
   }
 
   /// The bottom row, disks at (x_w, 0) at rest, then the piston row, disks at (x_w + X, Y)
@@ -253,7 +297,8 @@ class GranularSystem {
   }
 
   /// The last, element-wise pass of grain i, once its force sum is complete: a = F/m − g ŷ − η v
-  /// (inverse_mass = 1/m, hoisted by the caller out of its loop).
+  /// (inverse_mass = 1/m, hoisted by the caller out of its loop); operator() has the same
+  /// operations as one vectorisable loop for one thread.
   void to_acceleration(const Views& g, std::size_t i, double inverse_mass) const noexcept {
     g.acc.x[i] = g.acc.x[i] * inverse_mass - drag_ * g.w.x[i];
     g.acc.y[i] = g.acc.y[i] * inverse_mass - geometry_.g - drag_ * g.w.y[i];
@@ -344,6 +389,7 @@ class GranularSystem {
     std::size_t ranges = 0;               // 0: not computed for the current team
     std::uint64_t built = 0;              // neighbors_.rebuild_count() it was made for
     std::vector<std::size_t> bounds;      // range r is [bounds[r], bounds[r+1])
+    std::vector<double> cost_before;      // the work of the first k pairs (update_split)
     std::vector<std::uint8_t> owner;      // per grain: first range listing it (0 if none)
     std::vector<std::uint32_t> slot;      // per grain: its slot in range slot_range[grain] …
     std::vector<std::uint8_t> slot_range; // … (scratch while the slots are made)
@@ -357,13 +403,22 @@ class GranularSystem {
   static constexpr std::uint8_t kUnlisted = 0xFF;
   static constexpr std::uint32_t kNoSlot = 0xFFFFFFFFu;
 
-  /// Range sizes, in units of a pair's work: range 0 takes its pairs and the walls (about a
-  /// pair each); a later range its pairs, each with about kChainCost more (the deferred list
-  /// and the terms it keeps, and the chain of subtractions afterwards). The serial gather and
-  /// merge are not balanced (they are on the calling thread either way).
+  /// Range sizes, in units of the first pass over one listed pair: a touching pair costs
+  /// kTouchingCost more (its force, in the second pass, and the range's sums and deferred
+  /// terms; 2.5 balanced the two ranges' times at N = 4000 best of 1.5, 2.5, 3.5, where the
+  /// instruction counts alone, 36 per listed and 55 per touching pair, would say 1.5). The touching fraction is far from
+  /// uniform in the sheared layer: about 0.75 in the dense bottom and below 0.1 in the dilated,
+  /// gas-like top next to the piston (measured, N = 4000, U = 14), so a cut by pair count left
+  /// range 0 (the bottom) with twice range 1's time. Which pairs touch is taken from the
+  /// positions of the first evaluation after each list build; it changes little in a list's
+  /// life. Range 0 also takes the walls (about a pair each); a later range's pairs each cost
+  /// about kChainCost more (the deferred list and the terms it keeps, and the chain of
+  /// subtractions afterwards). The serial gather and merge are not balanced. Only the speed
+  /// depends on these: any cut gives the same bits.
+  static constexpr double kTouchingCost = 2.5;
   static constexpr double kChainCost = 0.3;
 
-  void update_split(std::size_t n) const {
+  void update_split(const Views& g, std::size_t n) const {
     const std::size_t ranges = team_->size();
     const auto& gg = neighbors_.grain_pairs();
     if (split_.ranges == ranges && split_.built == neighbors_.rebuild_count() && split_.owner.size() == n)
@@ -371,15 +426,29 @@ class GranularSystem {
     Split& sp = split_;
     sp.ranges = ranges;
     sp.built = neighbors_.rebuild_count();
-    // Equal work W: range 0 has W − walls pairs, every later range W / (1 + c).
-    const double P = static_cast<double>(gg.size()), c = kChainCost;
+    // cost_before[k]: the work of pairs [0, k).
+    std::vector<double>& cost_before = sp.cost_before;
+    cost_before.resize(gg.size() + 1);
+    cost_before[0] = 0.0;
+    const scene::Box box = geometry_.box;
+    for (std::size_t k = 0; k < gg.size(); ++k) {
+      const std::uint32_t i = gg.first[k], j = gg.second[k];
+      const double dx = box.dx(g.p.x[i], g.p.x[j]), dy = g.p.y[i] - g.p.y[j];
+      const double reach = g.radius[i] + g.radius[j];
+      const bool touching = dx * dx + dy * dy < reach * reach;
+      cost_before[k + 1] = cost_before[k] + 1.0 + (touching ? kTouchingCost : 0.0);
+    }
+    // Equal work W: range 0 has W − walls, every later range W / (1 + c).
+    const double P = cost_before.back(), c = kChainCost;
     const std::size_t n_walls = neighbors_.bottom_pairs().size() + neighbors_.top_pairs().size();
     const double work = (P + static_cast<double>(n_walls)) / (1.0 + static_cast<double>(ranges - 1) / (1.0 + c));
     sp.bounds.assign(ranges + 1, gg.size());
     sp.bounds[0] = 0;
     double end = work - static_cast<double>(n_walls);
     for (std::size_t r = 1; r < ranges; ++r) {
-      sp.bounds[r] = std::min(gg.size(), static_cast<std::size_t>(std::max(0.0, std::round(end))));
+      const auto at = std::lower_bound(cost_before.begin(), cost_before.end(), end);
+      sp.bounds[r] = std::max(sp.bounds[r - 1], static_cast<std::size_t>(at - cost_before.begin()));
+      sp.bounds[r] = std::min(sp.bounds[r], gg.size());
       end += work / (1.0 + c);
     }
     sp.owner.assign(n, kUnlisted);
@@ -440,7 +509,7 @@ class GranularSystem {
   /// and the wall sums in totals.
   void add_contacts_on_team(const state::Coords& q, const state::Coords& v, const Views& g,
                             ForceTotals& totals) const {
-    update_split(geometry_.grain_count());
+    update_split(g, geometry_.grain_count());
     Split& sp = split_;
     if (++sp.stamp == 0) sp.stamp = 1;  // 0 is a fresh signal's value
     const std::uint32_t stamp = sp.stamp;
