@@ -2,8 +2,12 @@
 // name the key, the value and what is allowed.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
+#include <string>
+#include <vector>
 
 #include "dilatancy/core/command_line.hpp"
 #include "dilatancy/core/error.hpp"
@@ -94,6 +98,44 @@ TEST(TomlDocument, ErrorsNameKeyValueAndWhatIsAllowed) {
   EXPECT_NE(error_of([&] { io::TomlDocument doc(broken); }).find("not valid TOML"), std::string::npos);
   EXPECT_NE(error_of([&] { io::TomlDocument doc("/nonexistent/x.toml"); }).find("no such"),
             std::string::npos);
+}
+
+// A table of every floating-point field type, for the writer's round trip.
+struct Doubles {
+  double plain = 1.0;
+  std::optional<double> optional = 1.0;
+  std::vector<double> list{1.0, 1.0};
+};
+template <class Field>
+void describe(Doubles& d, Field&& field) {
+  field("plain", d.plain, "a double");
+  field("optional", d.optional, "an optional double");
+  field("list", d.list, "a list of doubles");
+}
+
+TEST(FieldValueText, NegativeZeroReadsBackNegative) {
+  // −0.0 printed "-0" is the TOML integer 0, which reads back as +0.0: a scene written by
+  // to_toml and loaded again differed in the sign (found by the scene_toml fuzzer).
+  Doubles written;
+  written.plain = -0.0;
+  written.optional = -0.0;
+  written.list = {0.0, -0.0};
+  std::string text = "[doubles]\n";
+  for (const auto& f : core::fields_of(written))
+    text.append(f.key).append(" = ").append(core::field_value_text(f)).append("\n");
+  Doubles read;
+  io::TomlDocument doc(write_file("negative_zero.toml", text));
+  doc.read("doubles", core::fields_of(read));
+  doc.require_all_consumed();
+  EXPECT_EQ(read.plain, 0.0) << text;
+  EXPECT_TRUE(std::signbit(read.plain)) << text;
+  ASSERT_TRUE(read.optional.has_value()) << text;
+  EXPECT_EQ(*read.optional, 0.0) << text;
+  EXPECT_TRUE(std::signbit(*read.optional)) << text;
+  ASSERT_EQ(read.list.size(), 2u) << text;
+  EXPECT_FALSE(std::signbit(read.list[0])) << text;  // +0.0 stays positive
+  EXPECT_EQ(read.list[1], 0.0) << text;
+  EXPECT_TRUE(std::signbit(read.list[1])) << text;
 }
 
 TEST(CommandLine, FlagsAssignFieldsAndUnknownOnesAreSuggested) {
