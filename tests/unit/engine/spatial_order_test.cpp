@@ -9,74 +9,34 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <numeric>
-#include <random>
 #include <string>
 #include <vector>
 
 #include "dilatancy/contact/hooke.hpp"
 #include "dilatancy/core/error.hpp"
 #include "dilatancy/dynamics/half_step_verlet.hpp"
-#include "dilatancy/dynamics/scene_geometry.hpp"
 #include "dilatancy/dynamics/simulation.hpp"
 #include "dilatancy/scene/scene_config.hpp"
-#include "dilatancy/scene/walls.hpp"
+#include "layer_fixture.hpp"
 
 namespace {
 
 using dilatancy::contact::Hooke;
-using dilatancy::dynamics::SceneGeometry;
 using dilatancy::state::Coords;
 
 using HalfStep = dilatancy::dynamics::HalfStepVerlet<Coords>;
 using OdeintVerlet = boost::numeric::odeint::velocity_verlet<Coords>;
 using Sim = dilatancy::dynamics::Simulation<Hooke, HalfStep>;
 
-/// A compressed, sheared, bidisperse layer whose grain indices are shuffled, so that index
-/// order says nothing about position (as after the preparation's random insertion): a
-/// triangular lattice of `rows` × `columns` sites at spacing 0.99, every third grain of radius
-/// 0.47 instead of 0.5 (so a permutation of the radii that went wrong changes the forces),
-/// random velocities up to 1, gravity, the free piston (M = 10, P = 1) on the top row, U = 5.
-struct Scene {
-  SceneGeometry geometry;
-  Coords q, v;
-};
+/// The threads suite's compressed, sheared layer (layer_fixture.hpp), with its grain indices
+/// shuffled over the lattice sites, so that index order says nothing about position (as after
+/// the preparation's random insertion), and bidisperse: every third grain of radius 0.47
+/// instead of 0.5, so a permutation of the radii that went wrong changes the forces. Random
+/// velocities up to 1.
+using Scene = dilatancy::dynamics::testing::LayerScene;
 Scene shuffled_layer(std::uint64_t seed, std::size_t rows, std::size_t columns) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> unit(-1.0, 1.0);
-  constexpr double a = 0.99;  // lattice spacing [σ1]
-  const double Lx = a * static_cast<double>(columns);
-  Scene sc;
-  SceneGeometry& s = sc.geometry;
-  s.box = dilatancy::scene::Box{Lx};
-  s.bottom = dilatancy::scene::make_wall_row(Lx, rng);
-  s.top = dilatancy::scene::make_wall_row(Lx, rng);
-  s.piston_mass = 10.0;
-  s.piston_load = 1.0 * Lx;
-  s.U = 5.0;
-  const std::size_t n = rows * columns;
-  std::vector<std::size_t> site(n);
-  std::iota(site.begin(), site.end(), 0);
-  std::shuffle(site.begin(), site.end(), rng);  // grain i sits at lattice site site[i]
-  s.grains.radius.resize(n);
-  s.grains.species.resize(n);
-  Coords x(n), y(n);
-  const double y0 = 1.45, row_step = a * std::sqrt(3.0) / 2.0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::size_t r = site[i] / columns, c = site[i] % columns;
-    s.grains.species[i] = i % 3 == 0 ? 1 : 0;
-    s.grains.radius[i] = i % 3 == 0 ? 0.47 : 0.5;
-    x[i] = s.box.wrap(a * (static_cast<double>(c) + 0.5 * static_cast<double>(r % 2)) + 0.003 * unit(rng));
-    y[i] = y0 + row_step * static_cast<double>(r) + 0.003 * unit(rng);
-  }
-  sc.q = x;
-  sc.q.insert(sc.q.end(), y.begin(), y.end());
-  sc.q.push_back(0.0);
-  sc.q.push_back(y0 + row_step * static_cast<double>(rows - 1) + 1.45);
-  for (std::size_t k = 0; k < 2 * n; ++k) sc.v.push_back(unit(rng));
-  sc.v.push_back(s.U);
-  sc.v.push_back(0.0);
-  return sc;
+  return dilatancy::dynamics::testing::compressed_sheared_layer(
+      seed, rows, columns, {.v_max = 1.0, .shuffled = true, .bidisperse = true});
 }
 
 template <class T>

@@ -12,7 +12,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <random>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -21,15 +20,13 @@
 #include "dilatancy/contact/hooke.hpp"
 #include "dilatancy/core/error.hpp"
 #include "dilatancy/dynamics/half_step_verlet.hpp"
-#include "dilatancy/dynamics/scene_geometry.hpp"
 #include "dilatancy/dynamics/simulation.hpp"
 #include "dilatancy/neighbor/verlet_list.hpp"
 #include "dilatancy/parallel/thread_team.hpp"
-#include "dilatancy/scene/walls.hpp"
+#include "layer_fixture.hpp"
 
 namespace {
 
-using dilatancy::dynamics::SceneGeometry;
 using dilatancy::dynamics::Simulation;
 using dilatancy::parallel::ThreadTeam;
 using dilatancy::state::Coords;
@@ -71,52 +68,10 @@ TEST(ThreadTeam, RunsEveryChunkOnceAndRethrowsAChunksException) {
 // ---------------------------------------------------------------------------------------------
 // The step.
 
-/// A compressed layer between both wall rows: a triangular lattice of `rows` × `columns` disks
-/// of diameter 1 at spacing 0.99 (every neighbour pair overlaps by ~0.01, jittered by up to
-/// ±0.003), so nearly every grain has six contacts and the contact network is one connected
-/// piece; random velocities up to v_max, gravity, the free piston (M = 10, P = 1) pressing on
-/// the top row and sheared at U = 5. Monodisperse: the lattice is the point, not the mixture.
-struct Scene {
-  SceneGeometry geometry;
-  Coords q, v;
-};
-Scene compressed_sheared_layer(std::uint64_t seed, std::size_t rows, std::size_t columns, double v_max) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> unit(-1.0, 1.0);
-  constexpr double a = 0.99;  // lattice spacing [σ1]
-  const double Lx = a * static_cast<double>(columns);
-  Scene sc;
-  SceneGeometry& s = sc.geometry;
-  s.box = dilatancy::scene::Box{Lx};
-  s.bottom = dilatancy::scene::make_wall_row(Lx, rng);
-  s.top = dilatancy::scene::make_wall_row(Lx, rng);
-  s.g = 1.0;
-  s.piston_free = true;
-  s.piston_mass = 10.0;
-  s.piston_load = 1.0 * Lx;
-  s.U = 5.0;
-  const std::size_t n = rows * columns;
-  s.grains.radius.assign(n, 0.5);
-  s.grains.species.assign(n, 0);
-  Coords x(n), y(n);
-  // Bottom disks reach y ≤ 1 (R ≤ 1): the first row overlaps the largest by at most 0.05.
-  const double y0 = 1.45, row_step = a * std::sqrt(3.0) / 2.0;
-  for (std::size_t r = 0; r < rows; ++r) {
-    for (std::size_t c = 0; c < columns; ++c) {
-      const std::size_t i = r * columns + c;
-      x[i] = s.box.wrap(a * (static_cast<double>(c) + 0.5 * static_cast<double>(r % 2)) + 0.003 * unit(rng));
-      y[i] = y0 + row_step * static_cast<double>(r) + 0.003 * unit(rng);
-    }
-  }
-  sc.q = x;
-  sc.q.insert(sc.q.end(), y.begin(), y.end());
-  sc.q.push_back(0.0);                                                 // X
-  sc.q.push_back(y0 + row_step * static_cast<double>(rows - 1) + 1.45);  // Y: on the top row
-  for (std::size_t k = 0; k < 2 * n; ++k) sc.v.push_back(v_max * unit(rng));
-  sc.v.push_back(s.U);
-  sc.v.push_back(0.0);
-  return sc;
-}
+// The scenes: layer_fixture.hpp's dense layer, numbered row by row and monodisperse (the
+// lattice is the point, not the mixture): nearly every grain has six contacts.
+using Scene = dilatancy::dynamics::testing::LayerScene;
+using dilatancy::dynamics::testing::compressed_sheared_layer;
 
 /// The state after `steps` steps on `threads` threads, and what the test needs to know about
 /// the run.
@@ -168,7 +123,7 @@ void expect_thread_count_independent(const Law& law, double drag) {
   // list), ~800 listed grain pairs, per step 40 / 59 deferred contributions on 2 threads and
   // 89 / 114 on 3. Applying one range's deferred list in reverse order, or summing its
   // dissipation terms apart and subtracting the sum, is caught by the comparisons below.
-  const Scene sc = compressed_sheared_layer(11, 20, 15, 2.0);
+  const Scene sc = compressed_sheared_layer(11, 20, 15, {.v_max = 2.0});
   const int steps = 1000;
   const Outcome one = run<Law, Stepper>(sc, law, 1, steps, drag);
   EXPECT_GE(one.rebuilds, 5u);
@@ -205,7 +160,7 @@ TEST(Threads, WideLayerWithManyForceBlocksIsBitwiseTheSame) {
   // each other by design. 300 steps: a few list builds (each a new cut). Also in cell order
   // (sort_every = 10, the scene default), where the index blocks of the stepper's chunks are
   // about the force ranges' grains.
-  const Scene sc = compressed_sheared_layer(23, 24, 100, 2.0);
+  const Scene sc = compressed_sheared_layer(23, 24, 100, {.v_max = 2.0});
   const dilatancy::contact::Hooke law{2e5, 10.0};
   for (const std::int64_t sort_every : {0, 10}) {
     const Outcome one = run<dilatancy::contact::Hooke, HalfStep>(sc, law, 1, 300, 0.0, sort_every);
@@ -229,7 +184,7 @@ TEST(Threads, StalenessCheckCutIntoBlocksAnswersAsOnOneThread) {
   // look-ahead margin, the piston where it was built), or made NaN, at the edges of the blocks
   // of 2 and 3 threads: the answer must be one thread's. 195 grains, so that the cuts (97;
   // 65, 130) fall inside the SSE2 loop's pairs of grains and the blocks have scalar tails.
-  const Scene sc = compressed_sheared_layer(3, 15, 13, 0.0);
+  const Scene sc = compressed_sheared_layer(3, 15, 13, {.v_max = 0.0});
   const std::size_t n = sc.geometry.grain_count();
   ASSERT_EQ(n, 195u);
   constexpr double skin = 0.1;
@@ -260,7 +215,7 @@ TEST(Threads, StalenessCheckCutIntoBlocksAnswersAsOnOneThread) {
 
 TEST(Threads, SwitchingTheCountMidRunChangesNothing) {
   // The bench times chunks of one trajectory at alternating counts: that must be one run.
-  const Scene sc = compressed_sheared_layer(5, 16, 12, 2.0);
+  const Scene sc = compressed_sheared_layer(5, 16, 12, {.v_max = 2.0});
   const dilatancy::contact::Hooke law{2e5, 10.0};
   const Outcome one = run<dilatancy::contact::Hooke, HalfStep>(sc, law, 1, 400, 0.0);
   Simulation<dilatancy::contact::Hooke, HalfStep> sim(sc.geometry, law, 1e-4, 0.1, sc.q, sc.v);
