@@ -367,36 +367,44 @@ class Simulation {
     permute(order_);
   }
 
-  /// New index k takes what was at index from[k], for every per-grain array.
+  /// New index k takes what was at index from[k], for every per-grain array. The old values
+  /// are copied to scratch buffers kept between sorts (a vector's copy assignment reuses its
+  /// capacity), so only the first sort allocates.
   void permute(const std::vector<std::uint32_t>& from) {
     const std::size_t n = geometry_.grain_count();
     for (state::Coords* x : {&q_, &v_}) {
-      gather(*x, 0, from);
-      gather(*x, n, from);
+      scratch_ = *x;
+      gather(*x, scratch_, 0, from);
+      gather(*x, scratch_, n, from);
     }
     if constexpr (kCanSort) {
       if (stepper_.is_initialized()) {
-        state::Coords a = stepper_.acceleration();
-        gather(a, 0, from);
-        gather(a, n, from);
-        stepper_.initialize(a);
+        const state::Coords& a = stepper_.acceleration();
+        scratch_ = a;  // the piston's entries as they are
+        gather(scratch_, a, 0, from);
+        gather(scratch_, a, n, from);
+        stepper_.initialize(scratch_);  // copies into the stepper's own (same-size) buffer
       }
     }
-    gather(geometry_.grains.radius, 0, from);
-    if (geometry_.grains.species.size() == n) gather(geometry_.grains.species, 0, from);
+    scratch_ = geometry_.grains.radius;
+    gather(geometry_.grains.radius, scratch_, 0, from);
+    if (geometry_.grains.species.size() == n) {
+      species_scratch_ = geometry_.grains.species;
+      gather(geometry_.grains.species, species_scratch_, 0, from);
+    }
     if (original_id_.empty()) {
       original_id_.resize(n);
       std::iota(original_id_.begin(), original_id_.end(), 0u);
     }
-    gather(original_id_, 0, from);
+    id_scratch_ = original_id_;
+    gather(original_id_, id_scratch_, 0, from);
   }
 
-  /// values[offset + k] = old values[offset + from[k]] for k < from.size().
+  /// values[offset + k] = old[offset + from[k]] for k < from.size(); `old` is not `values`.
   template <class T>
-  static void gather(std::vector<T>& values, std::size_t offset, const std::vector<std::uint32_t>& from) {
-    std::vector<T> moved(from.size());
-    for (std::size_t k = 0; k < from.size(); ++k) moved[k] = values[offset + from[k]];
-    std::copy(moved.begin(), moved.end(), values.begin() + static_cast<std::ptrdiff_t>(offset));
+  static void gather(std::vector<T>& values, const std::vector<T>& old, std::size_t offset,
+                     const std::vector<std::uint32_t>& from) {
+    for (std::size_t k = 0; k < from.size(); ++k) values[offset + k] = old[offset + from[k]];
   }
 
   /// The grains' velocity along this step's straight path, q_{n+1} = q_n + Δt v_half: the
@@ -441,6 +449,9 @@ class Simulation {
   std::vector<std::uint32_t> original_id_;      // internal index → original grain id (empty: identity)
   neighbor::CellList sort_cells_;               // the binning of the last sort
   std::vector<std::uint32_t> order_;            // its cell order, reused
+  std::vector<double> scratch_;                 // permute()'s copy of q, v, a or the radii
+  std::vector<std::uint8_t> species_scratch_;   // permute()'s copy of the species
+  std::vector<std::uint32_t> id_scratch_;       // permute()'s copy of original_id_
   double dt_;
   double t0_;
   std::int64_t step0_;
