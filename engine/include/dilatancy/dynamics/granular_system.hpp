@@ -114,11 +114,7 @@ class GranularSystem {
         ay[i] = ay[i] * inverse_mass - gravity - drag * vy[i];
       }
     }
-    if (drag_ != 0.0) {
-      double v2 = 0.0;
-      for (std::size_t i = 0; i < n; ++i) v2 += g.w.x[i] * g.w.x[i] + g.w.y[i] * g.w.y[i];
-      totals.drag_power += drag_ * s.grains.mass * v2;
-    }
+    if (drag_ != 0.0) totals.drag_power += drag_ * s.grains.mass * sum_of_squares(g.w, n);
     last_ = totals;
     if (capture_acceleration_) captured_ = a;
   }
@@ -302,6 +298,20 @@ class GranularSystem {
   void to_acceleration(const Views& g, std::size_t i, double inverse_mass) const noexcept {
     g.acc.x[i] = g.acc.x[i] * inverse_mass - drag_ * g.w.x[i];
     g.acc.y[i] = g.acc.y[i] * inverse_mass - geometry_.g - drag_ * g.w.y[i];
+  }
+
+  /// Σ (v_x² + v_y²) over the n grains, in four interleaved partial sums added at the end. One
+  /// running sum was a chain of n dependent additions, about 8 µs per evaluation at N = 4000
+  /// (12 % of a preparation step, the only phase with drag). The order is fixed, so the sum does
+  /// not depend on the thread count; it feeds only the drag's dissipated power (the account),
+  /// never the motion.
+  static double sum_of_squares(const state::Components<const double>& w, std::size_t n) noexcept {
+    double part[4] = {0.0, 0.0, 0.0, 0.0};
+    std::size_t i = 0;
+    for (; i + 4 <= n; i += 4)
+      for (std::size_t k = 0; k < 4; ++k) part[k] += w.x[i + k] * w.x[i + k] + w.y[i + k] * w.y[i + k];
+    for (; i < n; ++i) part[0] += w.x[i] * w.x[i] + w.y[i] * w.y[i];
+    return (part[0] + part[1]) + (part[2] + part[3]);
   }
 
   /// One thread, or range 0 of a team: straight into a.
