@@ -19,12 +19,12 @@
 ///   - each range is one chunk of one team run, on whichever thread takes it. Range 0 zeroes
 ///     the grains it owns in a and adds its pairs there directly, as one thread would; then it
 ///     computes the wall pairs into a list (they come after every grain pair). A later range r
-///     sums, from 0, the contributions to the grains it owns (no earlier range touches them)
-///     in its own buffer, appends the others, (g, ±F·n), to its deferred list, and keeps its
+///     zeroes the grains it owns and sums their contributions straight into a (no other
+///     range touches them), appends the others, (g, ±F·n), to its deferred list, and keeps its
 ///     dissipation terms in order; it then waits for range r − 1 and subtracts its terms, in
 ///     order, from the sum through range r − 1;
-///   - a second run completes, in chunk c, the grains range c owns: it copies range c's sums
-///     into a (c ≥ 1), adds what later ranges deferred to them, range by range, then their
+///   - a second run completes, in chunk c, the grains range c owns: it adds what later
+///     ranges deferred to them, range by range, then their
 ///     wall contributions, and makes them accelerations (mass, gravity, drag): per grain the
 ///     same additions, in the same order, as one loop over the lists;
 ///   - the piston's entries and the drag power's sum follow on the calling thread, as on
@@ -34,8 +34,8 @@
 ///
 /// Memory: unless the Simulation renumbers them in cell order (integrator.sort_every,
 /// simulation.hpp), the grains are stored in insertion order, not in space, so the grains of one
-/// range are spread over every cache line of q, v and a. In the force run only range 0 writes
-/// a (its own grains), and a later range reads positions and velocities from its own compact
+/// range are spread over every cache line of q, v and a. In the force run each range writes
+/// a only for the grains it owns, and a later range reads positions and velocities from its own compact
 /// copy, which it gathers itself at the start of its chunk: in cell order its grains are mostly
 /// in the index block its thread has just drifted (the stepper's and the last element-wise
 /// pass's cut, parallel::block_of), so those reads stay in that core's cache.
@@ -339,28 +339,28 @@ class GranularSystem {
   };
 
   /// Range r ≥ 1 of a team, on its compact copy: slot s < owned is a grain the range owns
-  /// (its sum in the range's buffer), a later slot one an earlier range owns (deferred, by
-  /// grain index); the damping terms kept in order. The buffers are sized at the split (upper
+  /// (summed straight into a: no other range writes it during the force run), a later slot one
+  /// an earlier range owns (deferred, by grain index); the damping terms kept in order. The buffers are sized at the split (upper
   /// bounds): no allocation and no capacity check in the loop.
   struct RangeSink {
     std::uint32_t owned;               // slots [0, owned) are the range's own grains
     const std::uint32_t* grain;        // grain of each slot
-    double* sum_x;                     // the range's own sums, by slot
-    double* sum_y;
+    double* acc_x;                     // a, by grain: the owned grains' sums
+    double* acc_y;
     Deferred* deferred;
     double* terms;
     std::size_t n_deferred = 0, n_terms = 0;
     void operator()(std::uint32_t si, std::uint32_t sj, double fx, double fy, double damping_power) {
       if (si < owned) {
-        sum_x[si] += fx;
-        sum_y[si] += fy;
+        acc_x[grain[si]] += fx;
+        acc_y[grain[si]] += fy;
       } else {
         deferred[n_deferred++] = {grain[si], fx, fy};
       }
       // −fx added later is the same IEEE operation as fx subtracted now.
       if (sj < owned) {
-        sum_x[sj] -= fx;
-        sum_y[sj] -= fy;
+        acc_x[grain[sj]] -= fx;
+        acc_y[grain[sj]] -= fy;
       } else {
         deferred[n_deferred++] = {grain[sj], -fx, -fy};
       }
@@ -386,7 +386,6 @@ class GranularSystem {
     std::vector<std::uint32_t> slot_first, slot_second;
     std::vector<double> radius;                   // per slot
     std::vector<double> qx, qy, vx, vy;           // per slot, gathered before each run
-    std::vector<double> sum_x, sum_y;             // per owned slot
     std::vector<Deferred> deferred;
     std::vector<double> terms;
     std::size_t n_deferred = 0;
@@ -501,8 +500,6 @@ class GranularSystem {
       for (std::size_t slot = 0; slot < rs.grain.size(); ++slot)
         rs.radius[slot] = geometry_.grains.radius[rs.grain[slot]];
       for (auto* x : {&rs.qx, &rs.qy, &rs.vx, &rs.vy}) x->resize(rs.grain.size());
-      rs.sum_x.resize(rs.owned);
-      rs.sum_y.resize(rs.owned);
       rs.deferred.resize(deferred);
       rs.terms.resize(end_r - begin);
     }
@@ -555,9 +552,8 @@ class GranularSystem {
                        {std::span<const double>(rs.vx), std::span<const double>(rs.vy)},
                        g.acc,
                        rs.radius.data()};
-      std::fill(rs.sum_x.begin(), rs.sum_x.end(), 0.0);
-      std::fill(rs.sum_y.begin(), rs.sum_y.end(), 0.0);
-      RangeSink sink{rs.owned, rs.grain.data(), rs.sum_x.data(), rs.sum_y.data(), rs.deferred.data(),
+      for (std::size_t slot = 0; slot < rs.owned; ++slot) g.acc.x[rs.grain[slot]] = g.acc.y[rs.grain[slot]] = 0.0;
+      RangeSink sink{rs.owned, rs.grain.data(), g.acc.x.data(), g.acc.y.data(), rs.deferred.data(),
                      rs.terms.data()};
       for_each_grain_contact(mine, rs.slot_first.data(), rs.slot_second.data(), 0, rs.slot_first.size(), sink);
       rs.n_deferred = sink.n_deferred;
@@ -577,10 +573,6 @@ class GranularSystem {
     // by two chunks at once except where two ranges' grains share one.
     team_->run(sp.ranges, [&](std::size_t c) noexcept {
       const RangeScratch& mine = sp.scratch[c];
-      for (std::size_t slot = 0; slot < (c == 0 ? 0 : mine.owned); ++slot) {
-        g.acc.x[mine.grain[slot]] = mine.sum_x[slot];
-        g.acc.y[mine.grain[slot]] = mine.sum_y[slot];
-      }
       const auto add_if_mine = [&](const Deferred* d, std::size_t count) {
         for (std::size_t k = 0; k < count; ++k) {
           if (sp.owner[d[k].grain] != c) continue;
