@@ -24,9 +24,9 @@
 ///     dissipation terms in order; it then waits for range r − 1 and subtracts its terms, in
 ///     order, from the sum through range r − 1;
 ///   - a second run completes, in chunk c, the grains range c owns: it adds what later
-///     ranges deferred to them, range by range, then their
-///     wall contributions, and makes them accelerations (mass, gravity, drag): per grain the
-///     same additions, in the same order, as one loop over the lists;
+///     ranges deferred to them, range by range, then their wall contributions, and makes
+///     them accelerations (mass, gravity, drag): per grain the same additions, in the same
+///     order, as one loop over the lists;
 ///   - the piston's entries and the drag power's sum follow on the calling thread, as on
 ///     one thread.
 /// The cut only decides who does what, never the order of an addition: any cut gives the same
@@ -35,8 +35,8 @@
 /// Memory: unless the Simulation renumbers them in cell order (integrator.sort_every,
 /// simulation.hpp), the grains are stored in insertion order, not in space, so the grains of one
 /// range are spread over every cache line of q, v and a. In the force run each range writes
-/// a only for the grains it owns, and a later range reads positions and velocities from its own compact
-/// copy, which it gathers itself at the start of its chunk: in cell order its grains are mostly
+/// a only for the grains it owns, and a later range reads positions and velocities from its
+/// own compact copy, which it gathers itself at the start of its chunk: in cell order its grains are mostly
 /// in the index block its thread has just drifted (the stepper's and the last element-wise
 /// pass's cut, parallel::block_of), so those reads stay in that core's cache.
 ///
@@ -102,17 +102,13 @@ class GranularSystem {
     }
     add_piston_entries(v, a, totals);
     if (!on_team) {
-      // The constants in locals and the arrays as restrict pointers: otherwise every store to a
-      // makes the compiler reload drag_ and g (they might alias), and the loop stays scalar.
-      const double inverse_mass = 1.0 / s.grains.mass, drag = drag_, gravity = s.g;
+      // Restrict pointers: the arrays do not overlap, so GCC vectorises the loop.
+      const LastPass last = last_pass();
       double* __restrict ax = g.acc.x.data();
       double* __restrict ay = g.acc.y.data();
       const double* __restrict vx = g.w.x.data();
       const double* __restrict vy = g.w.y.data();
-      for (std::size_t i = 0; i < n; ++i) {
-        ax[i] = ax[i] * inverse_mass - drag * vx[i];
-        ay[i] = ay[i] * inverse_mass - gravity - drag * vy[i];
-      }
+      for (std::size_t i = 0; i < n; ++i) last(ax[i], ay[i], vx[i], vy[i]);
     }
     if (drag_ != 0.0) totals.drag_power += drag_ * s.grains.mass * sum_of_squares(g.w, n);
     last_ = totals;
@@ -292,13 +288,17 @@ class GranularSystem {
     if (integrated_here) totals.drag_power += drag_ * s.piston_mass * Y_dot * Y_dot;
   }
 
-  /// The last, element-wise pass of grain i, once its force sum is complete: a = F/m − g ŷ − η v
-  /// (inverse_mass = 1/m, hoisted by the caller out of its loop); operator() has the same
-  /// operations as one vectorisable loop for one thread.
-  void to_acceleration(const Views& g, std::size_t i, double inverse_mass) const noexcept {
-    g.acc.x[i] = g.acc.x[i] * inverse_mass - drag_ * g.w.x[i];
-    g.acc.y[i] = g.acc.y[i] * inverse_mass - geometry_.g - drag_ * g.w.y[i];
-  }
+  /// The last, element-wise pass of a grain once its force sum is complete: a = F/m − g ŷ − η v.
+  /// The constants are copies taken once per evaluation: read through this, every store to a
+  /// would make the compiler reload drag_ and g (they might alias) and keep the loop scalar.
+  struct LastPass {
+    double inverse_mass, gravity, drag;
+    void operator()(double& ax, double& ay, double vx, double vy) const noexcept {
+      ax = ax * inverse_mass - drag * vx;
+      ay = ay * inverse_mass - gravity - drag * vy;
+    }
+  };
+  [[nodiscard]] LastPass last_pass() const noexcept { return {1.0 / geometry_.grains.mass, geometry_.g, drag_}; }
 
   /// Σ (v_x² + v_y²) over the n grains, in four interleaved partial sums added at the end. One
   /// running sum was a chain of n dependent additions, about 8 µs per evaluation at N = 4000
@@ -340,8 +340,9 @@ class GranularSystem {
 
   /// Range r ≥ 1 of a team, on its compact copy: slot s < owned is a grain the range owns
   /// (summed straight into a: no other range writes it during the force run), a later slot one
-  /// an earlier range owns (deferred, by grain index); the damping terms kept in order. The buffers are sized at the split (upper
-  /// bounds): no allocation and no capacity check in the loop.
+  /// an earlier range owns (deferred, by grain index); the damping terms kept in order. The
+  /// buffers are sized at the split (upper bounds): no allocation and no capacity check in the
+  /// loop.
   struct RangeSink {
     std::uint32_t owned;               // slots [0, owned) are the range's own grains
     const std::uint32_t* grain;        // grain of each slot
@@ -415,8 +416,8 @@ class GranularSystem {
   /// Range sizes, in units of the first pass over one listed pair: a touching pair costs
   /// kTouchingCost more (its force, in the second pass, and the range's sums and deferred
   /// terms; 2.5 balanced the two ranges' times at N = 4000 best of 1.5, 2.5, 3.5, where the
-  /// instruction counts alone, 36 per listed and 55 per touching pair, would say 1.5). The touching fraction is far from
-  /// uniform in the sheared layer: about 0.75 in the dense bottom and below 0.1 in the dilated,
+  /// instruction counts alone, 36 per listed and 55 per touching pair, would say 1.5). The
+  /// touching fraction is far from uniform in the sheared layer: about 0.75 in the dense bottom and below 0.1 in the dilated,
   /// gas-like top next to the piston (measured, N = 4000, U = 14), so a cut by pair count left
   /// range 0 (the bottom) with twice range 1's time. Which pairs touch is taken from the
   /// positions of the first evaluation after each list build; it changes little in a list's
@@ -583,11 +584,12 @@ class GranularSystem {
       for (std::size_t r = c + 1; r < sp.ranges; ++r)  // only a later range defers to range c
         add_if_mine(sp.scratch[r].deferred.data(), sp.scratch[r].n_deferred);
       add_if_mine(sp.walls.data(), sp.n_walls);
-      const double inverse_mass = 1.0 / geometry_.grains.mass;
+      const LastPass last = last_pass();
+      const auto to_acceleration = [&](std::uint32_t i) { last(g.acc.x[i], g.acc.y[i], g.w.x[i], g.w.y[i]); };
       if (c == 0) {
-        for (const std::uint32_t i : mine.zeroes) to_acceleration(g, i, inverse_mass);
+        for (const std::uint32_t i : mine.zeroes) to_acceleration(i);
       } else {
-        for (std::size_t slot = 0; slot < mine.owned; ++slot) to_acceleration(g, mine.grain[slot], inverse_mass);
+        for (std::size_t slot = 0; slot < mine.owned; ++slot) to_acceleration(mine.grain[slot]);
       }
     });
     totals.dissipation_grain_grain = sp.scratch[last].dissipation_through;
