@@ -57,6 +57,11 @@ std::string with_reason(std::string_view fallback) {
 /// dimensions could wrap. Deflate expands at most ~1032:1, so a filtered dataset may hold up
 /// to 1100 times its stored bytes; an unfiltered one holds at most its stored bytes (every
 /// dataset the tools write is written whole, so none has unallocated, fill-value parts).
+/// The stored size is itself read from the file (a contiguous dataset's layout message, a
+/// chunked one's chunk index), so it is trusted only up to the file's own size: no dataset
+/// stores more bytes than the file holds (tests/fuzz/regressions/checkpoint/
+/// storage_past_end_of_file.h5: a 15 kB checkpoint claiming 1.6 GB stored, whose read took
+/// 7.5 s and 1.6 GB before HDF5 refused it, and past libFuzzer's limits under ASan).
 std::uint64_t stored_count(hid_t group, const std::string& name, const std::vector<std::uint64_t>& shape,
                            const std::filesystem::path& file, const std::string& where) {
   std::uint64_t count = 1;
@@ -71,7 +76,15 @@ std::uint64_t stored_count(hid_t group, const std::string& name, const std::vect
   const std::uint64_t element = type.valid() ? H5Tget_size(type.get()) : 0;
   Handle props(H5Dget_create_plist(set.get()), H5Pclose);
   const bool filtered = props.valid() && H5Pget_nfilters(props.get()) > 0;
+  // The file's size as HDF5 sees it, max(end of file, end of its allocated space): on a file
+  // open for writing, space allocated but not yet flushed counts too.
+  hsize_t file_bytes = 0;
+  Handle file_id(H5Iget_file_id(group), H5Fclose);
+  if (!file_id.valid() || H5Fget_filesize(file_id.get(), &file_bytes) < 0) file_bytes = 0;
   const std::uint64_t stored = H5Dget_storage_size(set.get());
+  if (stored > file_bytes)
+    throw core::ConfigError(file.string() + ": dataset '" + where + "' claims to store " + std::to_string(stored) +
+                            " bytes in a file of " + std::to_string(file_bytes) + " bytes (a damaged file?)");
   std::uint64_t bytes = 0;
   if (element == 0 || __builtin_mul_overflow(count, element, &bytes) ||
       bytes > (filtered ? stored * 1100 : stored))

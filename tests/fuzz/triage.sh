@@ -30,6 +30,9 @@ frame=$(printf '%s\n' "$report" | grep -E '^ +#[0-9]+ ' |
 case "$frame" in
   *libhdf5*) echo "libhdf5: $frame" ;;
   *libtomlplusplus*|*toml++/impl*) echo "toml++: $frame" ;;
-  "") echo "ours: $(printf '%s\n' "$report" | grep -m1 -E 'ERROR|runtime error|fuzz harness' || echo "no stack")" ;;
+  # No frame outside the runtimes (a hang's alarm may land on libFuzzer's own thread): the
+  # report's first frames, so that CI's log, the only thing a remote run leaves, says where.
+  "") echo "ours: $(printf '%s\n' "$report" | grep -m1 -E 'ERROR|runtime error|fuzz harness' || echo "no stack"); frames: $(
+        printf '%s\n' "$report" | grep -E '^ +#[0-9]+ ' | head -24 | sed -E 's/^ +#[0-9]+ 0x[0-9a-f]+ in //; s/ \(BuildId.*//; s/ \/[^ ]*$//' | paste -sd'<')" ;;
   *) echo "ours: $frame" ;;
 esac
