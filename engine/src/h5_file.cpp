@@ -62,8 +62,11 @@ std::string with_reason(std::string_view fallback) {
 /// stores more bytes than the file holds (tests/fuzz/regressions/checkpoint/
 /// storage_past_end_of_file.h5: a 15 kB checkpoint claiming 1.6 GB stored, whose read took
 /// 7.5 s and 1.6 GB before HDF5 refused it, and past libFuzzer's limits under ASan).
+/// A filtered dataset read as a wider type (uint8 as doubles) takes memory_element bytes per
+/// element in memory; that is what the 1100:1 bound caps.
 std::uint64_t stored_count(hid_t group, const std::string& name, const std::vector<std::uint64_t>& shape,
-                           const std::filesystem::path& file, const std::string& where) {
+                           std::uint64_t memory_element, const std::filesystem::path& file,
+                           const std::string& where) {
   std::uint64_t count = 1;
   bool overflow = false;
   for (const std::uint64_t d : shape) overflow = overflow || __builtin_mul_overflow(count, d, &count);
@@ -85,9 +88,10 @@ std::uint64_t stored_count(hid_t group, const std::string& name, const std::vect
   if (stored > file_bytes)
     throw core::ConfigError(file.string() + ": dataset '" + where + "' claims to store " + std::to_string(stored) +
                             " bytes in a file of " + std::to_string(file_bytes) + " bytes (a damaged file?)");
-  std::uint64_t bytes = 0;
+  std::uint64_t bytes = 0, memory = 0;
   if (element == 0 || __builtin_mul_overflow(count, element, &bytes) ||
-      bytes > (filtered ? stored * 1100 : stored))
+      __builtin_mul_overflow(count, std::max(element, memory_element), &memory) ||
+      (filtered ? memory > stored * 1100 : bytes > stored))
     throw core::ConfigError(file.string() + ": dataset '" + where + "' claims " + std::to_string(count) +
                             " elements but stores " + std::to_string(stored) + " bytes (a damaged file?)");
   return count;
@@ -361,7 +365,7 @@ std::vector<double> H5Group::read_doubles(std::string_view name) const {
   const auto shape = dims(name);  // first: it names a missing dataset as missing
   require_numeric_dataset(name);
   const std::string n(name);
-  const auto count = stored_count(group_.get(), n, shape, file_, name_ + "/" + n);
+  const auto count = stored_count(group_.get(), n, shape, sizeof(double), file_, name_ + "/" + n);
   std::vector<double> values(count);
   Handle set(H5Dopen2(group_.get(), n.c_str(), H5P_DEFAULT), H5Dclose);
   if (!set.valid() ||
@@ -531,7 +535,7 @@ bool append_to(hid_t group, const std::string& name, const void* data, std::size
 std::vector<std::int64_t> H5Group::read_int64s(std::string_view name) const {
   std::vector<std::int64_t> values;
   const std::string n(name);
-  const std::uint64_t count = stored_count(group_.get(), n, dims(name), file_, name_ + "/" + n);
+  const std::uint64_t count = stored_count(group_.get(), n, dims(name), sizeof(std::int64_t), file_, name_ + "/" + n);
   require_numeric_dataset(name);
   if (!read_all(group_.get(), n, H5T_NATIVE_INT64, count, values))
     refuse_unreadable(name);
@@ -541,7 +545,7 @@ std::vector<std::int64_t> H5Group::read_int64s(std::string_view name) const {
 std::vector<std::uint8_t> H5Group::read_bytes(std::string_view name) const {
   std::vector<std::uint8_t> values;
   const std::string n(name);
-  const std::uint64_t count = stored_count(group_.get(), n, dims(name), file_, name_ + "/" + n);
+  const std::uint64_t count = stored_count(group_.get(), n, dims(name), 1, file_, name_ + "/" + n);
   require_numeric_dataset(name);
   if (!read_all(group_.get(), n, H5T_NATIVE_UINT8, count, values))
     refuse_unreadable(name);
@@ -738,7 +742,8 @@ std::vector<std::string> H5Group::read_strings(std::string_view name) const {
   if (!set.valid() || H5Tget_class(file_type.get()) != H5T_STRING)
     throw core::ConfigError(file_.string() + ": dataset '" + path_of(n) + "' holds " +
                             class_name(file_type.get()) + ": expected strings");
-  const std::size_t count = stored_count(group_.get(), n, shape, file_, name_ + "/" + n);
+  // Variable-length strings: a pointer each in memory.
+  const std::size_t count = stored_count(group_.get(), n, shape, sizeof(char*), file_, name_ + "/" + n);
   std::vector<std::string> out;
   out.reserve(count);
   if (count == 0) return out;
