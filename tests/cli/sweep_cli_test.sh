@@ -144,8 +144,11 @@ PYEOF
 if [ -n "$fit_tool" ]; then
   check "killed and resumed: collected table = uninterrupted one" same_table ref cut
 fi
+# At most one: a point whose child finished just before the SIGKILL has its complete run file
+# but no "ended" line of the killed sweep (it died before reaping), and the resumed sweep
+# counts it done from that file (sweep_store.cpp) without running it again (seen under load).
 check "no point done twice" bash -c '
-for n in '"$names"'; do [ "$(grep -c "ended at .*: done," cut/logs/$n.log)" -eq 1 ] || exit 1; done'
+for n in '"$names"'; do [ "$(grep -c "ended at .*: done," cut/logs/$n.log)" -le 1 ] || exit 1; done'
 "$tool" sweep sweep.toml --dir cut --json >again.json 2>/dev/null
 check "a finished sweep runs nothing again" $py -c "
 import json
