@@ -361,17 +361,27 @@ std::vector<std::uint64_t> H5Group::dims(std::string_view name) const {
   return {shape.begin(), shape.end()};
 }
 
-std::vector<double> H5Group::read_doubles(std::string_view name) const {
+template <class T>
+std::vector<T> H5Group::read_numeric(std::string_view name, Handle::hid mem_type) const {
   const auto shape = dims(name);  // first: it names a missing dataset as missing
   require_numeric_dataset(name);
   const std::string n(name);
-  const auto count = stored_count(group_.get(), n, shape, sizeof(double), file_, name_ + "/" + n);
-  std::vector<double> values(count);
+  const std::uint64_t count = stored_count(group_.get(), n, shape, sizeof(T), file_, name_ + "/" + n);
+  std::vector<T> values(count);
   Handle set(H5Dopen2(group_.get(), n.c_str(), H5P_DEFAULT), H5Dclose);
-  if (!set.valid() ||
-      H5Dread(set.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) < 0)
+  if (!set.valid() || H5Dread(set.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) < 0)
     refuse_unreadable(name);
   return values;
+}
+
+std::vector<double> H5Group::read_doubles(std::string_view name) const {
+  return read_numeric<double>(name, H5T_NATIVE_DOUBLE);
+}
+std::vector<std::int64_t> H5Group::read_int64s(std::string_view name) const {
+  return read_numeric<std::int64_t>(name, H5T_NATIVE_INT64);
+}
+std::vector<std::uint8_t> H5Group::read_bytes(std::string_view name) const {
+  return read_numeric<std::uint8_t>(name, H5T_NATIVE_UINT8);
 }
 
 void H5Group::attribute(std::string_view name, double value) const {
@@ -491,16 +501,6 @@ void H5Group::write(std::string_view name, std::span<const std::int64_t> values,
 
 namespace {
 
-/// Reads a whole dataset converted to `mem_type`; false on any HDF5 failure.
-template <class T>
-bool read_all(hid_t group, const std::string& name, hid_t mem_type, std::uint64_t count,
-              std::vector<T>& out) {
-  out.assign(count, T{});
-  Handle set(H5Dopen2(group, name.c_str(), H5P_DEFAULT), H5Dclose);
-  return set.valid() &&
-         H5Dread(set.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) >= 0;
-}
-
 /// Extends an extendible dataset by values.size() / row elements and writes them at the end.
 bool append_to(hid_t group, const std::string& name, const void* data, std::size_t count,
                hid_t mem_type, std::string& why, std::string& reason) {
@@ -532,25 +532,6 @@ bool append_to(hid_t group, const std::string& name, const void* data, std::size
 
 }  // namespace
 
-std::vector<std::int64_t> H5Group::read_int64s(std::string_view name) const {
-  std::vector<std::int64_t> values;
-  const std::string n(name);
-  const std::uint64_t count = stored_count(group_.get(), n, dims(name), sizeof(std::int64_t), file_, name_ + "/" + n);
-  require_numeric_dataset(name);
-  if (!read_all(group_.get(), n, H5T_NATIVE_INT64, count, values))
-    refuse_unreadable(name);
-  return values;
-}
-
-std::vector<std::uint8_t> H5Group::read_bytes(std::string_view name) const {
-  std::vector<std::uint8_t> values;
-  const std::string n(name);
-  const std::uint64_t count = stored_count(group_.get(), n, dims(name), 1, file_, name_ + "/" + n);
-  require_numeric_dataset(name);
-  if (!read_all(group_.get(), n, H5T_NATIVE_UINT8, count, values))
-    refuse_unreadable(name);
-  return values;
-}
 
 void H5Group::create_extendible(std::string_view name, ElementType type,
                                 std::vector<std::uint64_t> row_dims, std::uint64_t chunk_rows,

@@ -150,6 +150,10 @@ class H5Group {
   void require_numeric_dataset(std::string_view name) const;
   /// ConfigError: a dataset of an input file that HDF5 cannot read back.
   [[noreturn]] void refuse_unreadable(std::string_view name) const;
+  /// A whole numeric dataset converted to T (HDF5 memory type mem_type), its claimed size
+  /// checked against what the file stores first: read_doubles, read_int64s, read_bytes.
+  template <class T>
+  std::vector<T> read_numeric(std::string_view name, Handle::hid mem_type) const;
   Handle group_;
   std::string name_;
   std::filesystem::path file_;
