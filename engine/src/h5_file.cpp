@@ -64,13 +64,13 @@ std::string with_reason(std::string_view fallback) {
 /// 7.5 s and 1.6 GB before HDF5 refused it, and past libFuzzer's limits under ASan).
 /// A filtered dataset read as a wider type (uint8 as doubles) takes memory_element bytes per
 /// element in memory; that is what the 1100:1 bound caps.
-std::uint64_t stored_count(hid_t group, const std::string& name, const std::vector<std::uint64_t>& shape,
+/// `set` is the caller's open dataset (the one it then reads), or invalid.
+std::uint64_t stored_count(const Handle& set, const std::vector<std::uint64_t>& shape,
                            std::uint64_t memory_element, const std::filesystem::path& file,
                            const std::string& where) {
   std::uint64_t count = 1;
   bool overflow = false;
   for (const std::uint64_t d : shape) overflow = overflow || __builtin_mul_overflow(count, d, &count);
-  Handle set(H5Dopen2(group, name.c_str(), H5P_DEFAULT), H5Dclose);
   if (!set.valid() || overflow || count == 0) {
     if (overflow) throw core::ConfigError(file.string() + ": dataset '" + where + "' has an impossible shape (a damaged file?)");
     return count;  // a dataset that cannot be opened is reported by the read itself
@@ -82,7 +82,7 @@ std::uint64_t stored_count(hid_t group, const std::string& name, const std::vect
   // The file's size as HDF5 sees it, max(end of file, end of its allocated space): on a file
   // open for writing, space allocated but not yet flushed counts too.
   hsize_t file_bytes = 0;
-  Handle file_id(H5Iget_file_id(group), H5Fclose);
+  Handle file_id(H5Iget_file_id(set.get()), H5Fclose);
   if (!file_id.valid() || H5Fget_filesize(file_id.get(), &file_bytes) < 0) file_bytes = 0;
   const std::uint64_t stored = H5Dget_storage_size(set.get());
   if (stored > file_bytes)
@@ -366,9 +366,9 @@ std::vector<T> H5Group::read_numeric(std::string_view name, Handle::hid mem_type
   const auto shape = dims(name);  // first: it names a missing dataset as missing
   require_numeric_dataset(name);
   const std::string n(name);
-  const std::uint64_t count = stored_count(group_.get(), n, shape, sizeof(T), file_, name_ + "/" + n);
-  std::vector<T> values(count);
   Handle set(H5Dopen2(group_.get(), n.c_str(), H5P_DEFAULT), H5Dclose);
+  const std::uint64_t count = stored_count(set, shape, sizeof(T), file_, name_ + "/" + n);
+  std::vector<T> values(count);
   if (!set.valid() || H5Dread(set.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) < 0)
     refuse_unreadable(name);
   return values;
@@ -724,7 +724,7 @@ std::vector<std::string> H5Group::read_strings(std::string_view name) const {
     throw core::ConfigError(file_.string() + ": dataset '" + path_of(n) + "' holds " +
                             class_name(file_type.get()) + ": expected strings");
   // Variable-length strings: a pointer each in memory.
-  const std::size_t count = stored_count(group_.get(), n, shape, sizeof(char*), file_, name_ + "/" + n);
+  const std::size_t count = stored_count(set, shape, sizeof(char*), file_, name_ + "/" + n);
   std::vector<std::string> out;
   out.reserve(count);
   if (count == 0) return out;

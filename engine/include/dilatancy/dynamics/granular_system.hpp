@@ -417,8 +417,9 @@ class GranularSystem {
   /// kTouchingCost more (its force, in the second pass, and the range's sums and deferred
   /// terms; 2.5 balanced the two ranges' times at N = 4000 best of 1.5, 2.5, 3.5, where the
   /// instruction counts alone, 36 per listed and 55 per touching pair, would say 1.5). The
-  /// touching fraction is far from uniform in the sheared layer: about 0.75 in the dense bottom and below 0.1 in the dilated,
-  /// gas-like top next to the piston (measured, N = 4000, U = 14), so a cut by pair count left
+  /// touching fraction is far from uniform in the sheared layer: about 0.75 in the dense
+  /// bottom and below 0.1 in the dilated, gas-like top next to the piston (measured,
+  /// N = 4000, U = 14), so a cut by pair count left
   /// range 0 (the bottom) with twice range 1's time. Which pairs touch is taken from the
   /// positions of the first evaluation after each list build; it changes little in a list's
   /// life. Range 0 also takes the walls (about a pair each); a later range's pairs each cost
