@@ -13,20 +13,21 @@ work=$2
 source "$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/lib.sh"
 rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
 
-# The kill test's scene; its grains overlap by up to ~0.0215 of a diameter once the piston's
-# load P = 10 bears on a packing prepared at P0 = 0.1 (measured: 0.017 at step 1100, 0.0215
-# at step 1400, never 0.022), so a limit of 0.018 (--force past the stability check, which
-# expects 0.022 at impacts) is crossed early in the shear, well after the first checkpoint
-# (a checkpoint every 500 steps, a sample every 100).
+# The kill test's scene; its grains overlap by more than 0.022 of a diameter once the piston's
+# load P = 10 bears on a packing prepared at P0 = 0.1 (measured on the packing of the
+# preparation in cell order: 0.02215 at step 100, 0.031 at step 1400, and no sample between
+# above 0.023), so a limit of 0.023 (--force past the stability check, which expects 0.022 at
+# impacts) is crossed early in the shear, well after the first checkpoint (a checkpoint every
+# 500 steps, a sample every 100).
 mkdir g
 "$tool" run --quiet --force --set grains.N=60 --set box.Lx=6 --set run.duration=4 \
-  --set run.checkpoint_interval=0.05 --set integrator.max_overlap=0.018 --out g/run.h5 >/dev/null 2>g.err
+  --set run.checkpoint_interval=0.05 --set integrator.max_overlap=0.023 --out g/run.h5 >/dev/null 2>g.err
 rc=$?
 echo "  $(cat g.err)"
 check "overlap guard: exit 3" test "$rc" -eq 3
 check "overlap guard: one line naming the overlap, grain, step, time and limit" bash -c "
   [ \$(wc -l <g.err) -eq 1 ] &&
-  grep -qE 'overlap [0-9.]+ of the smaller diameter at grain [0-9]+, step [0-9]+, t = [0-9.]+: beyond integrator.max_overlap = 0.018' g.err"
+  grep -qE 'overlap [0-9.]+ of the smaller diameter at grain [0-9]+, step [0-9]+, t = [0-9.]+: beyond integrator.max_overlap = 0.023' g.err"
 step=$(grep -oE 'step [0-9]+' g.err | grep -oE '[0-9]+')
 check "overlap guard: stopped at a sample (every 100 steps)" test $((step % 100)) -eq 0
 check "overlap guard: no complete file" test ! -e g/run.h5
@@ -43,7 +44,7 @@ f.visititems(lambda n, o: bad.append(n) if isinstance(o, h5py.Dataset) and o.dty
 assert not bad, bad
 "
 "$tool" run --quiet --force --set grains.N=60 --set box.Lx=6 --set run.duration=4 \
-  --set run.checkpoint_interval=0.05 --set integrator.max_overlap=0.018 --out g/run.h5 --resume >/dev/null 2>g2.err
+  --set run.checkpoint_interval=0.05 --set integrator.max_overlap=0.023 --out g/run.h5 --resume >/dev/null 2>g2.err
 rc=$?
 check "overlap guard: the resume stops again, at the same step" \
   bash -c "[ $rc -eq 3 ] && grep -q 'step $step,' g2.err"

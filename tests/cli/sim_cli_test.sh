@@ -84,8 +84,10 @@ check "same seed, same build: bitwise identical datasets" $py compare.py a.h5 b.
 # --- spatial order (integrator.sort_every): the file lists grains in the scene's order -------
 # Renumbering at every list rebuild (K = 1) against never: the radii, species and the first
 # snapshot are bitwise the same; later snapshots differ only by the changed order of the force
-# sums. Measured at t = 0.1 (1000 steps): |dq| = 7e-15, |dv| = 8e-12; the bounds leave three to
-# four orders of magnitude, and a grain written under another grain's id would be off by ~1.
+# sums. Measured at t = 0.1 (1000 steps): |dq| = 7e-15, |dv| = 8e-12 from a packing in random
+# order; from one the preparation left in cell order |dq| = 0, |dv| = 9e-16. The bounds leave
+# three or more orders of magnitude, and a grain written under another grain's id would be off
+# by ~1.
 sort_args=(run "$scene" --quiet --set run.duration=0.1 --set run.snapshot_dt=0.05)
 "$tool" "${sort_args[@]}" --set integrator.sort_every=0 --out unsorted.h5 >/dev/null
 "$tool" "${sort_args[@]}" --set integrator.sort_every=1 --out sorted.h5 >/dev/null
@@ -99,11 +101,14 @@ for k in ['radius', 'species']:
     assert a[g + k][()].tobytes() == b[g + k][()].tobytes(), k
 assert a[g + 'position/value'][0].tobytes() == b[g + 'position/value'][0].tobytes()
 q, q0 = b[g + 'position/value'][-1], a[g + 'position/value'][-1]
-assert q.tobytes() != q0.tobytes()  # the sums did change order: the sort happened
+v, v0 = b[g + 'velocity/value'][-1], a[g + 'velocity/value'][-1]
+# The sums did change order, so the sort happened. The prepared state is already in cell order
+# (the preparation sorts), so over 1000 steps the difference may be in the velocities alone.
+assert q.tobytes() != q0.tobytes() or v.tobytes() != v0.tobytes()
 d = q - q0
 d[:, 0] -= 8.0 * np.round(d[:, 0] / 8.0)  # minimum image, Lx = 8
 assert np.abs(d).max() < 1e-10, np.abs(d).max()
-assert np.abs(b[g + 'velocity/value'][-1] - a[g + 'velocity/value'][-1]).max() < 1e-7
+assert np.abs(v - v0).max() < 1e-7
 "
 
 # --- kill and resume ----------------------------------------------------------------------

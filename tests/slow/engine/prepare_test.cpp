@@ -36,7 +36,9 @@ TEST(Preparation, PackingAtRestBalancesLoadOnPistonAndWeightOnFloor) {
   // about 94 · 37.5/66.7 ≈ 53 (the wall rows add a little).
   EXPECT_NEAR(prepared.rest_height, 53.0, 3.0);
 
-  // One more step at rest, no drag: the force evaluation gives the contact forces.
+  // One more step at rest, no drag: the force evaluation gives the contact forces. The
+  // preparation sorts its grains (kPreparationSortEvery), so this also checks that it returns
+  // them in the scene's ids: returned in its internal order, both balances fail.
   Simulation<contact::Hooke, Stepper> sim(geometry, law, s.integrator.dt, s.integrator.skin,
                                           prepared.q, prepared.v);
   sim.step();

@@ -49,6 +49,15 @@ class SceneRandom {
 [[nodiscard]] state::Coords insert_grains(const SceneGeometry& geometry, double area_fraction,
                                           SceneRandom& random);
 
+/// The preparation renumbers the grains into cell order (Simulation::set_sort_every) at its first
+/// list rebuild and every this many after it, whatever integrator.sort_every says, so that one
+/// prepared state serves runs of any sort_every. The random insertion leaves the grains in random
+/// order, and with every thread's grains spread over all of q, v and a a two-thread step of
+/// N = 4000 took 2.5x as long (one thread: 0-10 % longer; docs/performance.md, "Session 7").
+/// The state is returned in the scene's grain ids. Part of the preparation key: the cadence
+/// changes the bits.
+inline constexpr std::int64_t kPreparationSortEvery = 10;
+
 struct PreparedState {
   state::Coords q, v;          // at rest, with the piston tail
   double rest_height = 0.0;    // Ly(0) = Y at rest [σ1]

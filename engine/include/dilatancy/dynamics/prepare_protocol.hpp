@@ -48,6 +48,7 @@ PreparedState run_preparation(const scene::SceneConfig& s, const SceneGeometry& 
   Simulation<Law, Stepper> sim(compress, law, dt, s.integrator.skin, std::move(q0),
                                state::Coords(compress.state_size(), 0.0));
   sim.set_threads(static_cast<std::size_t>(s.integrator.threads));  // the same bits with any count
+  sim.set_sort_every(kPreparationSortEvery);
   sim.system().set_drag(cfg.compress_drag);
   const std::size_t n = compress.grain_count();
   const std::size_t iy = compress.piston_y_index();
@@ -132,8 +133,8 @@ PreparedState run_preparation(const scene::SceneConfig& s, const SceneGeometry& 
           " vs prepare.rest_piston_speed = " + format_double(cfg.rest_piston_speed) + ")");
   }
   PreparedState out;
-  out.q = sim.positions();
-  out.v = sim.velocities();
+  out.q = sim.original_positions();
+  out.v = sim.original_velocities();
   out.rest_height = out.q[iy];
   out.prepare_time = sim.time();
   out.compress_time = compressed_at;
