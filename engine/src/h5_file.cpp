@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <fstream>
 #include <numeric>
 
 #include "dilatancy/core/build_info.hpp"
@@ -65,6 +66,49 @@ std::string with_reason(std::string_view fallback) {
 /// A filtered dataset read as a wider type (uint8 as doubles) takes memory_element bytes per
 /// element in memory; that is what the 1100:1 bound caps.
 /// `set` is the caller's open dataset (the one it then reads), or invalid.
+/// The size of the file holding `set` as HDF5 sees it, max(end of file, end of its allocated
+/// space): on a file open for writing, space allocated but not yet flushed counts too. 0 when
+/// it cannot be told.
+std::uint64_t file_size_of(const Handle& set) {
+  hsize_t file_bytes = 0;
+  Handle file_id(H5Iget_file_id(set.get()), H5Fclose);
+  if (!file_id.valid() || H5Fget_filesize(file_id.get(), &file_bytes) < 0) return 0;
+  return file_bytes;
+}
+
+/// Before HDF5 reads a dataset of variable-length strings, the lengths it claims are checked
+/// against the file: HDF5 allocates and clears a buffer of the longest claimed length before it
+/// looks into the heap that holds the string, so one damaged length field made a 46 kB
+/// collected table take 1.9 GB and 14 s (tests/fuzz, collected_table). Every string is stored
+/// in the file, so together they are no longer than it. Only a contiguous dataset (what our
+/// writer and h5py make) is checked; each of its elements is on disk a 4-byte little-endian
+/// length and a heap id.
+void check_string_lengths(const Handle& set, std::uint64_t count, const std::filesystem::path& file,
+                          const std::string& where) {
+  Handle props(H5Dget_create_plist(set.get()), H5Pclose);
+  if (count == 0 || !props.valid() || H5Pget_layout(props.get()) != H5D_CONTIGUOUS) return;
+  const haddr_t offset = H5Dget_offset(set.get());
+  const std::uint64_t stored = H5Dget_storage_size(set.get()), file_bytes = file_size_of(set);
+  if (offset == HADDR_UNDEF || stored % count != 0 || stored / count < 4 || stored > file_bytes) return;
+  hsize_t userblock = 0;
+  Handle file_id(H5Iget_file_id(set.get()), H5Fclose);
+  Handle file_props(file_id.valid() ? H5Fget_create_plist(file_id.get()) : H5I_INVALID_HID, H5Pclose);
+  if (file_props.valid()) H5Pget_userblock(file_props.get(), &userblock);
+  std::ifstream in(file, std::ios::binary);
+  std::vector<unsigned char> raw(stored);
+  in.seekg(static_cast<std::streamoff>(offset + userblock));
+  if (!in.read(reinterpret_cast<char*>(raw.data()), static_cast<std::streamsize>(stored))) return;
+  const std::uint64_t stride = stored / count;
+  std::uint64_t total = 0;
+  for (std::uint64_t i = 0; i < count; ++i) {
+    const unsigned char* e = raw.data() + i * stride;
+    total += std::uint64_t{e[0]} | std::uint64_t{e[1]} << 8 | std::uint64_t{e[2]} << 16 | std::uint64_t{e[3]} << 24;
+  }
+  if (total > file_bytes)
+    throw core::ConfigError(file.string() + ": dataset '" + where + "' claims strings of " + std::to_string(total) +
+                            " bytes in all in a file of " + std::to_string(file_bytes) + " bytes (a damaged file?)");
+}
+
 std::uint64_t stored_count(const Handle& set, const std::vector<std::uint64_t>& shape,
                            std::uint64_t memory_element, const std::filesystem::path& file,
                            const std::string& where) {
@@ -81,9 +125,7 @@ std::uint64_t stored_count(const Handle& set, const std::vector<std::uint64_t>& 
   const bool filtered = props.valid() && H5Pget_nfilters(props.get()) > 0;
   // The file's size as HDF5 sees it, max(end of file, end of its allocated space): on a file
   // open for writing, space allocated but not yet flushed counts too.
-  hsize_t file_bytes = 0;
-  Handle file_id(H5Iget_file_id(set.get()), H5Fclose);
-  if (!file_id.valid() || H5Fget_filesize(file_id.get(), &file_bytes) < 0) file_bytes = 0;
+  const std::uint64_t file_bytes = file_size_of(set);
   const std::uint64_t stored = H5Dget_storage_size(set.get());
   if (stored > file_bytes)
     throw core::ConfigError(file.string() + ": dataset '" + where + "' claims to store " + std::to_string(stored) +
@@ -367,7 +409,7 @@ std::vector<T> H5Group::read_numeric(std::string_view name, Handle::hid mem_type
   require_numeric_dataset(name);
   const std::string n(name);
   Handle set(H5Dopen2(group_.get(), n.c_str(), H5P_DEFAULT), H5Dclose);
-  const std::uint64_t count = stored_count(set, shape, sizeof(T), file_, name_ + "/" + n);
+  const std::uint64_t count = stored_count(set, shape, sizeof(T), file_, path_of(n));
   std::vector<T> values(count);
   if (!set.valid() || H5Dread(set.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) < 0)
     refuse_unreadable(name);
@@ -724,11 +766,12 @@ std::vector<std::string> H5Group::read_strings(std::string_view name) const {
     throw core::ConfigError(file_.string() + ": dataset '" + path_of(n) + "' holds " +
                             class_name(file_type.get()) + ": expected strings");
   // Variable-length strings: a pointer each in memory.
-  const std::size_t count = stored_count(set, shape, sizeof(char*), file_, name_ + "/" + n);
+  const std::size_t count = stored_count(set, shape, sizeof(char*), file_, path_of(n));
   std::vector<std::string> out;
   out.reserve(count);
   if (count == 0) return out;
   if (H5Tis_variable_str(file_type.get()) > 0) {
+    check_string_lengths(set, count, file_, path_of(n));
     Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
     H5Tset_size(type.get(), H5T_VARIABLE);
     H5Tset_cset(type.get(), H5Tget_cset(file_type.get()));

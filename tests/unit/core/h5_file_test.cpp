@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <cstdint>
 #include <filesystem>
+#include <iterator>
 #include <fstream>
 
 #include "dilatancy/core/error.hpp"
@@ -83,6 +85,46 @@ TEST(H5File, WrongTypesAreBadInputNamingThePath) {
   EXPECT_TRUE(has(message([&] { (void)g.read_string_attribute("nope"); }),
                   "missing attribute '/points/nope'"));
   EXPECT_TRUE(has(message([&] { (void)f.root().open_group("uc"); }), "missing group '/uc'"));
+}
+
+// A damaged length of a variable-length string is refused before HDF5 allocates it: HDF5
+// clears a buffer of the claimed length first (a 46 kB file took 1.9 GB, tests/fuzz).
+TEST(H5File, StringLengthsBeyondTheFileAreRefusedBeforeTheRead) {
+  const auto path = kDir / "dilatancy_h5_string_lengths.h5";
+  {
+    H5File f = H5File::create(path);
+    const std::vector<std::string> words{std::string(37, 'a'), std::string(53, 'b')};
+    f.root().write_strings("law", words, {"", "two strings of distinctive lengths"});
+    f.close();
+  }
+  std::vector<char> bytes;
+  {
+    std::ifstream in(path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  // On disk each element is a 4-byte little-endian length and a 12-byte heap id.
+  const auto le32 = [&](std::size_t at) {
+    std::uint32_t v = 0;
+    for (int b = 3; b >= 0; --b) v = v << 8 | static_cast<unsigned char>(bytes[at + static_cast<std::size_t>(b)]);
+    return v;
+  };
+  std::size_t at = 0;
+  while (at + 20 <= bytes.size() && !(le32(at) == 37 && le32(at + 16) == 53)) ++at;
+  ASSERT_LE(at + 20, bytes.size()) << "the two length fields were not found";
+  {
+    const H5File f = H5File::open_read(path);
+    EXPECT_EQ(f.root().read_strings("law")[1], std::string(53, 'b'));
+  }
+  bytes[at + 3] = 0x7f;  // 37 -> 0x7f000025 characters, 2.1 GB
+  std::ofstream(path, std::ios::binary | std::ios::trunc).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  const H5File f = H5File::open_read(path);
+  try {
+    (void)f.root().read_strings("law");
+    ADD_FAILURE() << "a string longer than the file was read";
+  } catch (const core::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("dataset '/law' claims strings of 2130706522 bytes in all"), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(H5File, RefusesMissingAndNonHdf5Files) {
