@@ -52,20 +52,6 @@ std::string with_reason(std::string_view fallback) {
   return reason.empty() ? std::string(fallback) : ": " + reason;
 }
 
-/// The number of elements of dataset `name` of shape `shape`, once it is known that the file
-/// stores them: a damaged file can claim any shape, and allocating for it hung or exhausted
-/// memory (tests/fuzz: a 15 kB checkpoint claiming 2.7e9 doubles), or the product of the
-/// dimensions could wrap. Deflate expands at most ~1032:1, so a filtered dataset may hold up
-/// to 1100 times its stored bytes; an unfiltered one holds at most its stored bytes (every
-/// dataset the tools write is written whole, so none has unallocated, fill-value parts).
-/// The stored size is itself read from the file (a contiguous dataset's layout message, a
-/// chunked one's chunk index), so it is trusted only up to the file's own size: no dataset
-/// stores more bytes than the file holds (tests/fuzz/regressions/checkpoint/
-/// storage_past_end_of_file.h5: a 15 kB checkpoint claiming 1.6 GB stored, whose read took
-/// 7.5 s and 1.6 GB before HDF5 refused it, and past libFuzzer's limits under ASan).
-/// A filtered dataset read as a wider type (uint8 as doubles) takes memory_element bytes per
-/// element in memory; that is what the 1100:1 bound caps.
-/// `set` is the caller's open dataset (the one it then reads), or invalid.
 /// The size of the file holding `set` as HDF5 sees it, max(end of file, end of its allocated
 /// space): on a file open for writing, space allocated but not yet flushed counts too. 0 when
 /// it cannot be told.
@@ -109,6 +95,20 @@ void check_string_lengths(const Handle& set, std::uint64_t count, const std::fil
                             " bytes in all in a file of " + std::to_string(file_bytes) + " bytes (a damaged file?)");
 }
 
+/// The number of elements of dataset `name` of shape `shape`, once it is known that the file
+/// stores them: a damaged file can claim any shape, and allocating for it hung or exhausted
+/// memory (tests/fuzz: a 15 kB checkpoint claiming 2.7e9 doubles), or the product of the
+/// dimensions could wrap. Deflate expands at most ~1032:1, so a filtered dataset may hold up
+/// to 1100 times its stored bytes; an unfiltered one holds at most its stored bytes (every
+/// dataset the tools write is written whole, so none has unallocated, fill-value parts).
+/// The stored size is itself read from the file (a contiguous dataset's layout message, a
+/// chunked one's chunk index), so it is trusted only up to the file's own size: no dataset
+/// stores more bytes than the file holds (tests/fuzz/regressions/checkpoint/
+/// storage_past_end_of_file.h5: a 15 kB checkpoint claiming 1.6 GB stored, whose read took
+/// 7.5 s and 1.6 GB before HDF5 refused it, and past libFuzzer's limits under ASan).
+/// A filtered dataset read as a wider type (uint8 as doubles) takes memory_element bytes per
+/// element in memory; that is what the 1100:1 bound caps.
+/// `set` is the caller's open dataset (the one it then reads), or invalid.
 std::uint64_t stored_count(const Handle& set, const std::vector<std::uint64_t>& shape,
                            std::uint64_t memory_element, const std::filesystem::path& file,
                            const std::string& where) {
@@ -123,8 +123,6 @@ std::uint64_t stored_count(const Handle& set, const std::vector<std::uint64_t>& 
   const std::uint64_t element = type.valid() ? H5Tget_size(type.get()) : 0;
   Handle props(H5Dget_create_plist(set.get()), H5Pclose);
   const bool filtered = props.valid() && H5Pget_nfilters(props.get()) > 0;
-  // The file's size as HDF5 sees it, max(end of file, end of its allocated space): on a file
-  // open for writing, space allocated but not yet flushed counts too.
   const std::uint64_t file_bytes = file_size_of(set);
   const std::uint64_t stored = H5Dget_storage_size(set.get());
   if (stored > file_bytes)
