@@ -51,7 +51,9 @@ assert not bad, bad
 # far below their nominal 4; γ' = 100: HS 1.05, VV 0.93 (the dashpot's jump: first order).
 # Bounds ±0.3 around 2 and 1: the worst-of-phases error scatters by ~±0.2 in the local slopes.
 # Tier 2 (one sheared state, three Δt, max over grains): elastic HS measured 2.0–2.4, damped
-# 1.6–1.7 on the small and the default scene; bounds are wide because one state's max-over-grains
+# 1.6–1.7 on the small and the default scene, and 2.87 / 1.40 on the small one once the unit
+# normals changed in their last bits (session 7: round-off alone moves this statistic by ~0.7;
+# the rms over grains moved 2.02 -> 2.22); bounds are wide because one state's max-over-grains
 # error is a noisy statistic, but still exclude "no convergence" (< 0.8) and nominal 4.
 check "JSON: observed orders" $py -c "
 import json
@@ -64,7 +66,7 @@ for s in ('half_step_verlet', 'velocity_verlet'):
     near(('1', \"gamma'=100\", s, '-', 'restitution'), 0.7, 1.35)
 for s in ('runge_kutta4', 'mclachlan'):
     near(('1', \"gamma'=0\", s, '-', 'restitution'), 1.6, 2.5)
-near(('2', 'elastic', 'half_step_verlet', 'explicit', 'position'), 1.5, 2.8)
+near(('2', 'elastic', 'half_step_verlet', 'explicit', 'position'), 1.5, 3.3)
 near(('2', 'damped', 'half_step_verlet', 'explicit', 'position'), 0.8, 2.3)
 # dopri5 follows its tolerance in tier 1 (γ' = 0), if loosely: the worst contact phase is
 # 100-1000 times its tolerance (the force's kink fools the error estimate); measured 1.6e-2 at

@@ -111,11 +111,13 @@ std::string preparation_key(scene::SceneConfig s) {
   // The preparation does not depend on the shear or on the run's length and sampling, nor on
   // where its file is kept, nor on integrator.threads (the same bits with any thread count; left
   // out, so states prepared before that key existed still match), nor on integrator.sort_every
-  // (the preparation sorts at its own fixed cadence); it does depend on the engine's version
-  // and on that cadence, which changes the bits (states prepared before it are not reused).
+  // (the preparation sorts at its own fixed cadence); it does depend on the engine's version,
+  // on that cadence and on kPreparationRevision, which change the bits (states prepared before
+  // are not reused).
   s.prepare.cache_dir.clear();
   std::string key = "# dilatancy " + std::string(core::build_info::version) + " prepared state\n";
-  key += "# half-step stepper's grains in cell order every " + std::to_string(kPreparationSortEvery) + " list rebuilds\n";
+  key += "# preparation revision " + std::to_string(kPreparationRevision) + ": half-step stepper's grains in cell order every " +
+         std::to_string(kPreparationSortEvery) + " list rebuilds\n";
   scene::for_each_table(s, [&](std::string_view name, const core::FieldList& fields) {
     if (name == "shear" || name == "run") return;
     key.append("[").append(name).append("]\n");

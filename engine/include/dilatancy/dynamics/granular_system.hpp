@@ -197,10 +197,11 @@ class GranularSystem {
   static_assert(offsetof(Touching, dy) == offsetof(Touching, dx) + sizeof(double),
                 "to_normals loads (dx, dy) as one pair of doubles");
 
-  /// r = sqrt(r²), then (nx, ny) = (dx / r, dy / r), for the first count entries. Two pairs at a
-  /// time with SSE2 (baseline x86-64): one sqrtpd for both r and one divpd per pair's (dx, dy),
-  /// in place of two sqrtsd and four divsd: the divider is what the force loop waits on, and the
-  /// packed operations round each lane as the scalar ones do, so the bits are the same.
+  /// r = sqrt(r²), then (nx, ny) = (dx, dy) · (1 / r), for the first count entries. Two pairs at
+  /// a time with SSE2 (baseline x86-64): one sqrtpd for both r and one divpd for both 1 / r, in
+  /// place of two sqrtsd and four divsd: the divider is what the force loop waits on. The
+  /// packed operations round each lane as the scalar ones do, so the bits do not depend on the
+  /// pairing (the scalar tail does the same operations).
   static void to_normals(Touching* touching, std::size_t count) noexcept {
     std::size_t c = 0;
 #if defined(__SSE2__)
@@ -208,8 +209,9 @@ class GranularSystem {
       Touching& a = touching[c];
       Touching& b = touching[c + 1];
       const __m128d r = _mm_sqrt_pd(_mm_set_pd(b.r2, a.r2));
-      _mm_storeu_pd(&a.dx, _mm_div_pd(_mm_loadu_pd(&a.dx), _mm_unpacklo_pd(r, r)));
-      _mm_storeu_pd(&b.dx, _mm_div_pd(_mm_loadu_pd(&b.dx), _mm_unpackhi_pd(r, r)));
+      const __m128d inverse = _mm_div_pd(_mm_set1_pd(1.0), r);
+      _mm_storeu_pd(&a.dx, _mm_mul_pd(_mm_loadu_pd(&a.dx), _mm_unpacklo_pd(inverse, inverse)));
+      _mm_storeu_pd(&b.dx, _mm_mul_pd(_mm_loadu_pd(&b.dx), _mm_unpackhi_pd(inverse, inverse)));
       _mm_storel_pd(&a.r2, r);
       _mm_storeh_pd(&b.r2, r);
     }
@@ -217,8 +219,9 @@ class GranularSystem {
     for (; c < count; ++c) {
       Touching& t = touching[c];
       const double r = std::sqrt(t.r2);
-      t.dx /= r;
-      t.dy /= r;
+      const double inverse = 1.0 / r;
+      t.dx *= inverse;
+      t.dy *= inverse;
       t.r2 = r;
     }
   }

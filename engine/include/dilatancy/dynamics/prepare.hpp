@@ -58,6 +58,12 @@ class SceneRandom {
 /// changes the bits.
 inline constexpr std::int64_t kPreparationSortEvery = 10;
 
+/// Raised whenever a change of the engine alters the bits a preparation produces (the order of
+/// its sums, the force kernel's arithmetic), so that packings prepared before are not reused;
+/// part of the preparation key. 2 (session 7): the grains in cell order, and unit normals as
+/// (dx, dy) · (1 / r).
+inline constexpr int kPreparationRevision = 2;
+
 struct PreparedState {
   state::Coords q, v;          // at rest, with the piston tail
   double rest_height = 0.0;    // Ly(0) = Y at rest [σ1]
