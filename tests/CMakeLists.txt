@@ -15,6 +15,9 @@ endfunction()
 file(GLOB core_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/core/*.cpp)
 set(DILATANCY_TEST_LIBS dilatancy::core)
 dilatancy_test_suite(core_unit_tests unit ${core_tests})
+# h5_file_test writes what other writers (h5py) make with the C API, then damages it.
+target_include_directories(core_unit_tests SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
+target_link_libraries(core_unit_tests PRIVATE ${HDF5_C_LIBRARIES})
 
 file(GLOB reduced_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/reduced/*.cpp)
 set(DILATANCY_TEST_LIBS dilatancy::reduced Eigen3::Eigen)

@@ -62,6 +62,12 @@ std::uint64_t file_size_of(const Handle& set) {
   return file_bytes;
 }
 
+/// What `stored_count` found out about a dataset: its elements, and the bytes it stores in a
+/// file of `file_bytes` bytes (not more than it).
+struct StoredExtent {
+  std::uint64_t count = 0, stored_bytes = 0, file_bytes = 0;
+};
+
 /// Before HDF5 reads a dataset of variable-length strings, the lengths it claims are checked
 /// against the file: HDF5 allocates and clears a buffer of the longest claimed length before it
 /// looks into the heap that holds the string, so one damaged length field made a 46 kB
@@ -69,13 +75,13 @@ std::uint64_t file_size_of(const Handle& set) {
 /// in the file, so together they are no longer than it. Only a contiguous dataset (what our
 /// writer and h5py make) is checked; each of its elements is on disk a 4-byte little-endian
 /// length and a heap id.
-void check_string_lengths(const Handle& set, std::uint64_t count, const std::filesystem::path& file,
+void check_string_lengths(const Handle& set, const StoredExtent& extent, const std::filesystem::path& file,
                           const std::string& where) {
   Handle props(H5Dget_create_plist(set.get()), H5Pclose);
-  if (count == 0 || !props.valid() || H5Pget_layout(props.get()) != H5D_CONTIGUOUS) return;
+  if (extent.count == 0 || !props.valid() || H5Pget_layout(props.get()) != H5D_CONTIGUOUS) return;
   const haddr_t offset = H5Dget_offset(set.get());
-  const std::uint64_t stored = H5Dget_storage_size(set.get()), file_bytes = file_size_of(set);
-  if (offset == HADDR_UNDEF || stored % count != 0 || stored / count < 4 || stored > file_bytes) return;
+  const std::uint64_t stored = extent.stored_bytes;
+  if (offset == HADDR_UNDEF || stored % extent.count != 0 || stored / extent.count < 4) return;
   hsize_t userblock = 0;
   Handle file_id(H5Iget_file_id(set.get()), H5Fclose);
   Handle file_props(file_id.valid() ? H5Fget_create_plist(file_id.get()) : H5I_INVALID_HID, H5Pclose);
@@ -84,15 +90,29 @@ void check_string_lengths(const Handle& set, std::uint64_t count, const std::fil
   std::vector<unsigned char> raw(stored);
   in.seekg(static_cast<std::streamoff>(offset + userblock));
   if (!in.read(reinterpret_cast<char*>(raw.data()), static_cast<std::streamsize>(stored))) return;
-  const std::uint64_t stride = stored / count;
+  const std::uint64_t stride = stored / extent.count;
   std::uint64_t total = 0;
-  for (std::uint64_t i = 0; i < count; ++i) {
+  for (std::uint64_t i = 0; i < extent.count; ++i) {
     const unsigned char* e = raw.data() + i * stride;
     total += std::uint64_t{e[0]} | std::uint64_t{e[1]} << 8 | std::uint64_t{e[2]} << 16 | std::uint64_t{e[3]} << 24;
   }
-  if (total > file_bytes)
+  if (total > extent.file_bytes)
     throw core::ConfigError(file.string() + ": dataset '" + where + "' claims strings of " + std::to_string(total) +
-                            " bytes in all in a file of " + std::to_string(file_bytes) + " bytes (a damaged file?)");
+                            " bytes in all in a file of " + std::to_string(extent.file_bytes) +
+                            " bytes (a damaged file?)");
+}
+
+/// A variable-length string type read from a file is refused unless its characters are bytes.
+/// The character size is the type's base size, itself read from the file, and HDF5 allocates
+/// and clears length × character size bytes per string before it reads the heap: one damaged
+/// base size (4.3e9 bytes a character) made a 25 kB collected table take 78 s and 21 GB before
+/// HDF5 refused it (tests/fuzz/regressions/collected_table/character_size_4GB.h5).
+void require_byte_characters(Handle::hid type, const std::filesystem::path& file, const std::string& what) {
+  Handle base(H5Tget_super(type), H5Tclose);
+  const std::size_t size = base.valid() ? H5Tget_size(base.get()) : 0;
+  if (size != 1)
+    throw core::ConfigError(file.string() + ": " + what + " holds variable-length strings of " + std::to_string(size) +
+                            "-byte characters: expected 1-byte characters (a damaged file?)");
 }
 
 /// The number of elements of dataset `name` of shape `shape`, once it is known that the file
@@ -109,15 +129,15 @@ void check_string_lengths(const Handle& set, std::uint64_t count, const std::fil
 /// A filtered dataset read as a wider type (uint8 as doubles) takes memory_element bytes per
 /// element in memory; that is what the 1100:1 bound caps.
 /// `set` is the caller's open dataset (the one it then reads), or invalid.
-std::uint64_t stored_count(const Handle& set, const std::vector<std::uint64_t>& shape,
-                           std::uint64_t memory_element, const std::filesystem::path& file,
-                           const std::string& where) {
+StoredExtent stored_count(const Handle& set, const std::vector<std::uint64_t>& shape,
+                          std::uint64_t memory_element, const std::filesystem::path& file,
+                          const std::string& where) {
   std::uint64_t count = 1;
   bool overflow = false;
   for (const std::uint64_t d : shape) overflow = overflow || __builtin_mul_overflow(count, d, &count);
   if (!set.valid() || overflow || count == 0) {
     if (overflow) throw core::ConfigError(file.string() + ": dataset '" + where + "' has an impossible shape (a damaged file?)");
-    return count;  // a dataset that cannot be opened is reported by the read itself
+    return {count};  // a dataset that cannot be opened is reported by the read itself
   }
   Handle type(H5Dget_type(set.get()), H5Tclose);
   const std::uint64_t element = type.valid() ? H5Tget_size(type.get()) : 0;
@@ -134,7 +154,7 @@ std::uint64_t stored_count(const Handle& set, const std::vector<std::uint64_t>& 
       (filtered ? memory > stored * 1100 : bytes > stored))
     throw core::ConfigError(file.string() + ": dataset '" + where + "' claims " + std::to_string(count) +
                             " elements but stores " + std::to_string(stored) + " bytes (a damaged file?)");
-  return count;
+  return {count, stored, file_bytes};
 }
 
 /// A 1-D numeric attribute (replacing one of the same name); an empty list is a null
@@ -407,8 +427,7 @@ std::vector<T> H5Group::read_numeric(std::string_view name, Handle::hid mem_type
   require_numeric_dataset(name);
   const std::string n(name);
   Handle set(H5Dopen2(group_.get(), n.c_str(), H5P_DEFAULT), H5Dclose);
-  const std::uint64_t count = stored_count(set, shape, sizeof(T), file_, path_of(n));
-  std::vector<T> values(count);
+  std::vector<T> values(stored_count(set, shape, sizeof(T), file_, path_of(n)).count);
   if (!set.valid() || H5Dread(set.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) < 0)
     refuse_unreadable(name);
   return values;
@@ -486,6 +505,7 @@ std::string H5Group::read_string_attribute(std::string_view name) const {
                             "' holds several strings: expected one");
   if (H5Tis_variable_str(type.get()) > 0) {
     // Variable-length, as h5py and most other writers store a str attribute.
+    require_byte_characters(type.get(), file_, "attribute '" + path_of(n) + "'");
     Handle memory(H5Tcopy(H5T_C_S1), H5Tclose);
     H5Tset_size(memory.get(), H5T_VARIABLE);
     H5Tset_cset(memory.get(), H5Tget_cset(type.get()));
@@ -764,12 +784,14 @@ std::vector<std::string> H5Group::read_strings(std::string_view name) const {
     throw core::ConfigError(file_.string() + ": dataset '" + path_of(n) + "' holds " +
                             class_name(file_type.get()) + ": expected strings");
   // Variable-length strings: a pointer each in memory.
-  const std::size_t count = stored_count(set, shape, sizeof(char*), file_, path_of(n));
+  const StoredExtent extent = stored_count(set, shape, sizeof(char*), file_, path_of(n));
+  const std::size_t count = extent.count;
   std::vector<std::string> out;
   out.reserve(count);
   if (count == 0) return out;
   if (H5Tis_variable_str(file_type.get()) > 0) {
-    check_string_lengths(set, count, file_, path_of(n));
+    require_byte_characters(file_type.get(), file_, "dataset '" + path_of(n) + "'");
+    check_string_lengths(set, extent, file_, path_of(n));
     Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
     H5Tset_size(type.get(), H5T_VARIABLE);
     H5Tset_cset(type.get(), H5Tget_cset(file_type.get()));

@@ -5,6 +5,8 @@
 #include <iterator>
 #include <fstream>
 
+#include <hdf5.h>
+
 #include "dilatancy/core/error.hpp"
 #include "dilatancy/io/atomic_output.hpp"
 #include "dilatancy/io/h5_file.hpp"
@@ -124,6 +126,80 @@ TEST(H5File, StringLengthsBeyondTheFileAreRefusedBeforeTheRead) {
   } catch (const core::ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("dataset '/law' claims strings of 2130706522 bytes in all"), std::string::npos)
         << e.what();
+  }
+}
+
+// A damaged character size of a variable-length string is refused before HDF5 allocates
+// length × size bytes for it (a 25 kB table claiming 4.3e9-byte characters took 78 s and
+// 21 GB, tests/fuzz). Both string readers are checked: a dataset's (our writer's) and an
+// attribute's (h5py writes a str attribute as a variable-length string).
+TEST(H5File, WideCharactersOfVariableLengthStringsAreRefusedBeforeTheRead) {
+  const auto path = kDir / "dilatancy_h5_character_size.h5";
+  {
+    // HDF5's default (earliest) format, as h5py writes: version-1 object headers carry no
+    // checksum, so a damaged message is read as it is (our writer's headers have checksums).
+    const hid_t file = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    const hid_t type = H5Tcopy(H5T_C_S1);
+    H5Tset_size(type, H5T_VARIABLE);
+    const hsize_t one = 1;
+    const hid_t line = H5Screate_simple(1, &one, nullptr);
+    const hid_t set = H5Dcreate2(file, "law", type, line, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    const char* law = "hooke";
+    ASSERT_GE(H5Dwrite(set, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, &law), 0);
+    const hid_t scalar = H5Screate(H5S_SCALAR);
+    const hid_t attr = H5Acreate2(file, "name", type, scalar, H5P_DEFAULT, H5P_DEFAULT);
+    const char* name = "hertz";
+    ASSERT_GE(H5Awrite(attr, type, &name), 0);
+    H5Aclose(attr);
+    H5Sclose(scalar);
+    H5Dclose(set);
+    H5Sclose(line);
+    H5Tclose(type);
+    H5Fclose(file);
+  }
+  std::vector<char> pristine;
+  {
+    std::ifstream in(path, std::ios::binary);
+    pristine.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  {
+    const H5File f = H5File::open_read(path);
+    ASSERT_EQ(f.root().read_strings("law"), std::vector<std::string>{"hooke"});
+    ASSERT_EQ(f.root().read_string_attribute("name"), "hertz");
+  }
+  // A variable-length string type on disk: class 9 version 1 (0x19), three bytes of bit fields
+  // (the second the character set), size 16; then its base type, class 0 version 1 (0x10),
+  // three bytes, size 1 (4 bytes little-endian).
+  const auto is_string_type = [&](std::size_t at) {
+    const auto byte = [&](std::size_t i) { return static_cast<unsigned char>(pristine[at + i]); };
+    return byte(0) == 0x19 && byte(4) == 0x10 && byte(5) == 0 && byte(6) == 0 && byte(7) == 0 &&
+           byte(8) == 0x10 && byte(12) == 1 && byte(13) == 0 && byte(14) == 0 && byte(15) == 0;
+  };
+  std::vector<std::size_t> found;
+  for (std::size_t at = 0; at + 16 <= pristine.size(); ++at)
+    if (is_string_type(at)) found.push_back(at);
+  ASSERT_EQ(found.size(), 2u) << "expected the dataset's and the attribute's datatype messages";
+  for (const std::size_t at : found) {
+    std::vector<char> bytes = pristine;
+    bytes[at + 14] = static_cast<char>(0xfb);  // a base size of 0xfffb0001 bytes, as the fuzzer made it
+    bytes[at + 15] = static_cast<char>(0xff);
+    std::ofstream(path, std::ios::binary | std::ios::trunc).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    const H5File f = H5File::open_read(path);
+    int refused = 0, read = 0;
+    const auto attempt = [&](auto&& read_it) {
+      try {
+        read_it();
+        ++read;
+      } catch (const core::ConfigError& e) {
+        EXPECT_NE(std::string(e.what()).find("of 4294639617-byte characters: expected 1-byte characters"),
+                  std::string::npos) << e.what();
+        ++refused;
+      }
+    };
+    attempt([&] { (void)f.root().read_strings("law"); });
+    attempt([&] { (void)f.root().read_string_attribute("name"); });
+    EXPECT_EQ(refused, 1) << "one of the two types was damaged";
+    EXPECT_EQ(read, 1);
   }
 }
 
