@@ -34,12 +34,16 @@ class ProfileAccumulator {
       s[1] += v[i];
       s[2] += v[n + i];
       s[3] += v[i] * v[i] + v[n + i] * v[n + i];
+      // Bin k holds the disk's area between the lines k·Δy and (k + 1)·Δy (the first bin
+      // everything below, the last everything above): the area below each line the disk
+      // crosses is computed once and serves the bins on both sides of it.
       const std::size_t lo = bin_of(y - R), hi = bin_of(y + R);
+      double below = lo == 0 ? 0.0 : area_below(static_cast<double>(lo) * width_, y, R);
       for (std::size_t k = lo; k <= hi; ++k) {
-        const double a = static_cast<double>(k) * width_, c = a + width_;
-        const double top = k + 1 == bins_ ? y + R : c;   // the last bin takes everything above
-        const double bottom = k == 0 ? y - R : a;        // the first everything below
-        sums_[kFields * k + 4] += area_below(top, y, R) - area_below(bottom, y, R);
+        const double above = k + 1 == bins_ ? area_below(y + R, y, R)
+                                            : area_below(static_cast<double>(k + 1) * width_, y, R);
+        sums_[kFields * k + 4] += above - below;
+        below = above;
       }
     }
     ++samples_;
@@ -82,9 +86,13 @@ class ProfileAccumulator {
     if (!(y > 0.0)) return 0;
     return std::min(bins_ - 1, static_cast<std::size_t>(y / width_));
   }
-  /// Area of the disk (centre height y, radius R) below the line at height h.
+  /// Area of the disk (centre height y, radius R) below the line at height h. A line that
+  /// misses the disk (most calls: the lines just below and above it) costs no acos; the
+  /// values are those of the formula at t = ∓1, 0 and πR².
   static double area_below(double h, double y, double R) noexcept {
-    const double t = std::clamp((h - y) / R, -1.0, 1.0);
+    const double t = (h - y) / R;
+    if (!(t > -1.0)) return 0.0;
+    if (!(t < 1.0)) return R * R * std::numbers::pi;
     return R * R * (std::acos(-t) + t * std::sqrt(1.0 - t * t));
   }
 
