@@ -47,15 +47,6 @@ constexpr std::uint64_t claim_word(std::uint32_t generation, std::uint64_t chunk
 
 }  // namespace
 
-void Signal::raise(std::uint32_t stamp) noexcept {
-  stamp_.store(stamp, std::memory_order_release);
-  stamp_.notify_all();
-}
-
-void Signal::await(std::uint32_t stamp) const noexcept {
-  wait_until(stamp_, [stamp](std::uint32_t raised) { return raised == stamp; });
-}
-
 ThreadTeam::ThreadTeam(std::size_t size) : size_(size) {
   if (size < 1 || size > kMaxSize)
     throw core::ConfigError("thread team of " + std::to_string(size) + " threads: expected 1 to " +

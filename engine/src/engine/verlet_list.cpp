@@ -232,7 +232,7 @@ bool VerletList::stale_at(const state::Coords& q, const state::Coords* v, double
   // grain reads as far (about once per list life, or a grain whose x was wrapped or shifted since the
   // build: never in a run, where q is wrapped only at a rebuild, when q_built_ is taken) the
   // check is made again with Box::dx. No early exit; !(d² <= limit²) also catches NaN. On a
-  // team the first pass is cut into the stepper's blocks (parallel::block_of: each thread reads
+  // team the first pass is cut into the stepper's blocks (parallel::grains_of: each thread reads
   // the lines it has just written) and the answers OR-ed, which does not depend on the cut;
   // the rare second pass stays on the calling thread.
   const double Lx = box_.Lx;
@@ -262,7 +262,7 @@ bool VerletList::stale_at(const state::Coords& q, const state::Coords* v, double
     if (chunks == 1) return moved_far_plain(x, y, x0, y0, vx, vy, dt, n, limit2);
     bool far[parallel::ThreadTeam::kMaxSize] = {};
     team_->run(chunks, [&](std::size_t c) noexcept {
-      const auto [b, e] = parallel::block_of(n, chunks, c);
+      const auto [b, e] = parallel::grains_of(grain_cut_, n, chunks, c);
       far[c] = moved_far_plain(x + b, y + b, x0 + b, y0 + b, vx == nullptr ? nullptr : vx + b,
                                vy == nullptr ? nullptr : vy + b, dt, e - b, limit2);
     });

@@ -81,7 +81,7 @@ struct Outcome {
   std::vector<double> totals;            // ForceTotals of the last evaluation
   std::vector<std::uint32_t> pairs;      // the grain-pair list at the end, in order
   std::uint64_t rebuilds = 0;
-  std::size_t deferred = 0;              // Σ deferred contributions over the steps
+  std::size_t shared = 0;                // Σ over the steps: listed pairs two members computed
 };
 
 template <class Law, class Stepper>
@@ -94,7 +94,7 @@ Outcome run(const Scene& sc, Law law, std::size_t threads, int steps, double dra
   Outcome o;
   for (int k = 0; k < steps; ++k) {
     sim.step();
-    o.deferred += sim.system().last_deferred_contributions();
+    o.shared += sim.system().last_shared_pairs();
   }
   o.q = sim.positions();
   o.v = sim.velocities();
@@ -120,9 +120,9 @@ template <class Law, class Stepper>
 void expect_thread_count_independent(const Law& law, double drag) {
   // N = 300 (20 rows of 15), velocity components up to 2, skin 0.1, 1000 steps. Measured
   // (Hooke, half-step / Hertz, odeint with drag): 28 / 9 list builds (each a new cut of the
-  // list), ~800 listed grain pairs, per step 40 / 59 deferred contributions on 2 threads and
-  // 89 / 114 on 3. Applying one range's deferred list in reverse order, or summing its
-  // dissipation terms apart and subtracting the sum, is caught by the comparisons below.
+  // list), ~800 listed grain pairs, per step 31 / 32 pairs computed by two members on 2 threads
+  // and 63 / 64 on 3. Giving a member the pairs it shares after its own ones, or counting a
+  // shared pair's damping in both members, is caught by the comparisons below.
   const Scene sc = compressed_sheared_layer(11, 20, 15, {.v_max = 2.0});
   const int steps = 1000;
   const Outcome one = run<Law, Stepper>(sc, law, 1, steps, drag);
@@ -130,10 +130,10 @@ void expect_thread_count_independent(const Law& law, double drag) {
   EXPECT_GT(one.account[2], 0.0);  // grain-grain contacts were damped
   EXPECT_GT(one.account[3], 0.0);  // and grain-wall ones
   EXPECT_NE(one.account[0], 0.0);  // the grains pushed the sheared piston
-  EXPECT_EQ(one.deferred, 0u);
+  EXPECT_EQ(one.shared, 0u);
   for (const std::size_t threads : {2u, 3u}) {
     const Outcome many = run<Law, Stepper>(sc, law, threads, steps, drag);
-    EXPECT_GT(many.deferred, 0u) << threads << " threads: the deferred path was never taken";
+    EXPECT_GT(many.shared, 0u) << threads << " threads: no pair was shared by two members";
     EXPECT_TRUE(same_bits(one.q, many.q)) << threads << " threads: positions differ";
     EXPECT_TRUE(same_bits(one.v, many.v)) << threads << " threads: velocities differ";
     EXPECT_TRUE(same_bits(one.account, many.account)) << threads << " threads: energy account differs";
@@ -158,8 +158,7 @@ TEST(Threads, WideLayerWithManyForceBlocksIsBitwiseTheSame) {
   // 2400 grains (24 rows of 100), ~7000 listed grain pairs: the force loop's blocks of 256
   // pairs (granular_system.hpp) and the team's range bounds fall at many places, never on
   // each other by design. 300 steps: a few list builds (each a new cut). Also in cell order
-  // (sort_every = 10, the scene default), where the index blocks of the stepper's chunks are
-  // about the force ranges' grains.
+  // (sort_every = 10, the scene default), where each member's grains are a slab of the layer.
   const Scene sc = compressed_sheared_layer(23, 24, 100, {.v_max = 2.0});
   const dilatancy::contact::Hooke law{2e5, 10.0};
   for (const std::int64_t sort_every : {0, 10}) {
@@ -169,12 +168,30 @@ TEST(Threads, WideLayerWithManyForceBlocksIsBitwiseTheSame) {
     for (const std::size_t threads : {2u, 3u}) {
       const Outcome many = run<dilatancy::contact::Hooke, HalfStep>(sc, law, threads, 300, 0.0, sort_every);
       const std::string what = std::to_string(threads) + " threads, sort_every " + std::to_string(sort_every);
-      EXPECT_GT(many.deferred, 0u) << what;
+      EXPECT_GT(many.shared, 0u) << what;
       EXPECT_TRUE(same_bits(one.q, many.q)) << what << ": positions differ";
       EXPECT_TRUE(same_bits(one.v, many.v)) << what << ": velocities differ";
       EXPECT_TRUE(same_bits(one.account, many.account)) << what << ": energy account differs";
       EXPECT_TRUE(same_bits(one.pairs, many.pairs)) << what << ": neighbour list differs";
     }
+  }
+}
+
+TEST(Threads, FewerGrainBlocksThanThreadsIsBitwiseTheSame) {
+  // 40 grains (4 rows of 10): one block of 64 grains, so the second and third members own
+  // nothing (their cut is [n, n)). They must leave the first member's sums alone: an empty
+  // member once zeroed the dissipation block it does not own.
+  const Scene sc = compressed_sheared_layer(5, 4, 10, {.v_max = 2.0});
+  const dilatancy::contact::Hooke law{2e5, 10.0};
+  const Outcome one = run<dilatancy::contact::Hooke, HalfStep>(sc, law, 1, 300, 0.0);
+  EXPECT_GT(one.account[2], 0.0);
+  for (const std::size_t threads : {2u, 3u}) {
+    const Outcome many = run<dilatancy::contact::Hooke, HalfStep>(sc, law, threads, 300, 0.0);
+    EXPECT_EQ(many.shared, 0u) << threads << " threads: one member holds every grain";
+    EXPECT_TRUE(same_bits(one.q, many.q)) << threads << " threads: positions differ";
+    EXPECT_TRUE(same_bits(one.v, many.v)) << threads << " threads: velocities differ";
+    EXPECT_TRUE(same_bits(one.account, many.account)) << threads << " threads: energy account differs";
+    EXPECT_TRUE(same_bits(one.totals, many.totals)) << threads << " threads: force totals differ";
   }
 }
 

@@ -11,34 +11,26 @@
 /// stored state) for a checkpoint.
 ///
 /// Order of the sums: a_i starts at 0 and receives its grain pairs in list order, then its
-/// bottom-wall pairs, then its piston pairs; each total of ForceTotals is summed in the same
-/// order. On a ThreadTeam of T threads (integrator.threads) that order is kept exactly, so the
-/// results are bitwise those of one thread (docs/performance.md, "Two threads"):
-///   - the grain-pair list is cut into T contiguous ranges; the owner of grain g is the first
-///     range that lists g (computed once per list rebuild);
-///   - each range is one chunk of one team run, on whichever thread takes it. Range 0 zeroes
-///     the grains it owns in a and adds its pairs there directly, as one thread would; then it
-///     computes the wall pairs into a list (they come after every grain pair). A later range r
-///     zeroes the grains it owns and sums their contributions straight into a (no other
-///     range touches them), appends the others, (g, ±F·n), to its deferred list, and keeps its
-///     dissipation terms in order; it then waits for range r − 1 and subtracts its terms, in
-///     order, from the sum through range r − 1;
-///   - a second run completes, in chunk c, the grains range c owns: it adds what later
-///     ranges deferred to them, range by range, then their wall contributions, and makes
-///     them accelerations (mass, gravity, drag): per grain the same additions, in the same
-///     order, as one loop over the lists;
-///   - the piston's entries and the drag power's sum follow on the calling thread, as on
-///     one thread.
-/// The cut only decides who does what, never the order of an addition: any cut gives the same
-/// bits (threads_test.cpp compares 1, 2 and 3 threads).
+/// bottom-wall pairs, then its piston pairs. The totals the motion needs (the piston's force)
+/// are summed over the wall pairs in list order; the grain-pair dissipation, which only the
+/// energy account reads, is summed per block of kDissipationBlock grains (the pairs whose
+/// first grain is in the block, in list order) and then over the blocks in order.
 ///
-/// Memory: unless the Simulation renumbers them in cell order (integrator.sort_every,
-/// simulation.hpp), the grains are stored in insertion order, not in space, so the grains of one
-/// range are spread over every cache line of q, v and a. In the force run each range writes
-/// a only for the grains it owns, and a later range reads positions and velocities from its
-/// own compact copy, which it gathers itself at the start of its chunk: in cell order its grains are mostly
-/// in the index block its thread has just drifted (the stepper's and the last element-wise
-/// pass's cut, parallel::block_of), so those reads stay in that core's cache.
+/// On a ThreadTeam of T threads (integrator.threads) the same sums are made in the same order,
+/// so the results are bitwise those of one thread (docs/performance.md, "Two threads"):
+///   - member t owns the grains of one index block [cut_t, cut_t+1) (cuts at multiples of
+///     kDissipationBlock, chosen at each list build so that the members' work is equal);
+///   - member t computes, in list order, every listed pair with a grain of its own (a list of
+///     them is made at each list build) and adds each force only to its own grains: a pair
+///     between two members' grains is computed by both, each keeping its half. So every grain's
+///     sum is made by one thread, from 0, in list order, with no copy, merge or hand-over;
+///   - then its grains' wall pairs, each force kept in a per-pair slot too, and the last pass
+///     (mass, gravity, drag) over its block; its dissipation blocks are its own grains';
+///   - the calling thread then sums the slots and the blocks in order, and the piston's entries.
+/// With the grains in cell order (integrator.sort_every, on by default) an index block is a
+/// slab of the layer, and only the pairs across a slab's edge are computed twice (at N = 4000
+/// on two threads, 98 of 10,589 listed pairs). The cut only decides who does what, never the order of an addition: any cut gives the
+/// same bits (threads_test.cpp compares 1, 2 and 3 threads).
 ///
 /// This needs the compiler not to contract a·b + c into an FMA in one path and not in the
 /// other; the build passes -ffp-contract=off.
@@ -46,7 +38,6 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
-#include <span>
 #include <utility>
 #include <vector>
 
@@ -86,30 +77,22 @@ class GranularSystem {
     const std::size_t n = s.grain_count();
     const Views g{state::components(q, n), state::components(v, n), state::components(a, n),
                   s.grains.radius.data()};
-    ForceTotals totals;
-    const bool on_team = team_ != nullptr && team_->size() > 1;
-    if (!on_team) {
-      for (std::size_t i = 0; i < n; ++i) g.acc.x[i] = g.acc.y[i] = 0.0;
-      DirectSink direct{g.acc};
+    prepare_sums(n);
+    if (team_ == nullptr || team_->size() == 1) {
       const auto& gg = neighbors_.grain_pairs();
-      totals.dissipation_grain_grain =
-          for_each_grain_contact(g, gg.first.data(), gg.second.data(), 0, gg.size(), direct);
-      DirectWallSink walls{g.acc};
-      for_each_wall_contact(q, v, g, walls, totals);
-      last_deferred_ = 0;
+      add_member(q, v, g, 0, static_cast<std::uint32_t>(n), gg.first.data(), gg.second.data(), gg.size());
+      last_shared_ = 0;
     } else {
-      add_contacts_on_team(q, v, g, totals);  // and the last pass below, per range
+      update_split(g, n);
+      const Split& sp = split_;
+      team_->run(sp.members, [&](std::size_t t) noexcept {
+        const MemberPairs& m = sp.pairs[t];
+        add_member(q, v, g, sp.cut[t], sp.cut[t + 1], m.first.data(), m.second.data(), m.first.size());
+      });
+      last_shared_ = sp.shared;
     }
+    ForceTotals totals = sum_totals(n);
     add_piston_entries(v, a, totals);
-    if (!on_team) {
-      // Restrict pointers: the arrays do not overlap, so GCC vectorises the loop.
-      const LastPass last = last_pass();
-      double* __restrict ax = g.acc.x.data();
-      double* __restrict ay = g.acc.y.data();
-      const double* __restrict vx = g.w.x.data();
-      const double* __restrict vy = g.w.y.data();
-      for (std::size_t i = 0; i < n; ++i) last(ax[i], ay[i], vx[i], vy[i]);
-    }
     if (drag_ != 0.0) totals.drag_power += drag_ * s.grains.mass * sum_of_squares(g.w, n);
     last_ = totals;
     if (capture_acceleration_) captured_ = a;
@@ -119,11 +102,14 @@ class GranularSystem {
   /// team must outlive the evaluations; the results do not depend on it, bit for bit.
   void set_team(parallel::ThreadTeam* team) noexcept {
     team_ = team;
-    split_.ranges = 0;  // recomputed at the next evaluation
+    split_.members = 0;  // recomputed at the next evaluation
   }
-  /// Contributions the last evaluation deferred across ranges, walls included (0 on one
-  /// thread): for tests that must know the deferred path was taken.
-  [[nodiscard]] std::size_t last_deferred_contributions() const noexcept { return last_deferred_; }
+  /// Listed grain pairs that two members computed in the last evaluation (0 on one thread):
+  /// for tests that must know the cut fell between touching grains.
+  [[nodiscard]] std::size_t last_shared_pairs() const noexcept { return last_shared_; }
+  /// The first grain of each member's block and the end of the last (one entry per member and
+  /// one more), as cut at the last list build: the team's element-wise passes may follow it.
+  [[nodiscard]] const std::vector<std::uint32_t>& grain_cut() const noexcept { return split_.cut; }
 
   /// Totals of the last evaluation.
   [[nodiscard]] const ForceTotals& last_totals() const noexcept { return last_; }
@@ -143,9 +129,9 @@ class GranularSystem {
   };
 
   /// For every touching pair k in [begin, end), in order, with (i, j) = (first[k], second[k])
-  /// indices into g (grain indices, or slots of a range's compact copy), calls
-  /// sink(i, j, fx, fy, damping_power): F·n is the force on i (−F·n on j), damping_power =
-  /// damping·v_n. Returns −Σ damping_power, summed in that order.
+  /// grain indices, calls sink(i, j, fx, fy, damping_power): F·n is the force on i (−F·n on j),
+  /// damping_power = damping·v_n. The sink is taken and returned by value, so that what it
+  /// keeps (a partial sum) can live in registers: through a reference it might alias a.
   ///
   /// Two passes per block of kBlock listed pairs: the first computes every pair's separation
   /// and appends it to a stack buffer, advancing the buffer's end only for a touching pair
@@ -153,11 +139,10 @@ class GranularSystem {
   /// learn); the second computes the forces of the touching ones, in list order. The same
   /// operations on the same values as one loop with a `continue`: the same bits.
   template <class Sink>
-  double for_each_grain_contact(const Views& g, const std::uint32_t* first, const std::uint32_t* second,
-                                std::size_t begin, std::size_t end, Sink& sink) const {
+  Sink for_each_grain_contact(const Views& g, const std::uint32_t* first, const std::uint32_t* second,
+                              std::size_t begin, std::size_t end, Sink sink) const {
     const scene::Box box = geometry_.box;  // a copy: the sink's stores cannot alias Lx
     const double* radius = g.radius;
-    double dissipation = 0.0;
     constexpr std::size_t kBlock = 256;
     Touching touching[kBlock];
     for (std::size_t block = begin; block < end; block += kBlock) {
@@ -182,10 +167,9 @@ class GranularSystem {
         const double F = f.elastic + f.damping;
         const double damping_power = f.damping * v_n;
         sink(i, j, F * nx, F * ny, damping_power);
-        dissipation -= damping_power;
       }
     }
-    return dissipation;
+    return sink;
   }
 
   /// A touching pair k of the force loop's first pass: its separation (dx, dy) and r², which
@@ -227,18 +211,23 @@ class GranularSystem {
   }
 
   /// The bottom row, disks at (x_w, 0) at rest, then the piston row, disks at (x_w + X, Y)
-  /// moving with (U, Ẏ): calls sink(i, fx, fy) with the force on grain i, in list order, and
-  /// sums the piston's reaction and the dissipation into totals, in the same order.
-  template <class Sink>
-  void for_each_wall_contact(const state::Coords& q, const state::Coords& v, const Views& g, Sink& sink,
-                             ForceTotals& totals) const {
+  /// moving with (U, Ẏ), for the grains in [lo, lo + span): adds each force to its grain, in
+  /// list order, and keeps it (its damping power too) in the pair's slot, which sum_totals adds
+  /// up in list order. A pair that does not touch leaves +0 in its slot: subtracting +0 leaves
+  /// every sum as it was, −0 included.
+  void add_wall_contacts(const state::Coords& q, const state::Coords& v, const Views& g, std::uint32_t lo,
+                         std::uint32_t span) const {
     const SceneGeometry& s = geometry_;
     const double* radius = g.radius;
     const auto& p = g.p;
     const auto& w = g.w;
+    const auto& acc = g.acc;
+    WallSlots& slots = wall_slots_;
     const auto& bottom = neighbors_.bottom_pairs();
     for (std::size_t k = 0; k < bottom.size(); ++k) {
       const std::uint32_t i = bottom.first[k], d = bottom.second[k];
+      if (i - lo >= span) continue;
+      slots.bottom_damping[k] = 0.0;
       const double dx = s.box.dx(p.x[i], s.bottom.x[d]), dy = p.y[i];
       const double R_w = s.bottom.radius[d];
       const double reach = radius[i] + R_w;
@@ -249,8 +238,9 @@ class GranularSystem {
       const double v_n = w.x[i] * nx + w.y[i] * ny;
       const contact::NormalForce f = law_.force({reach - r, v_n, radius[i] * R_w / reach});
       const double F = f.elastic + f.damping;
-      sink(i, F * nx, F * ny);
-      totals.dissipation_grain_wall -= f.damping * v_n;
+      acc.x[i] += F * nx;
+      acc.y[i] += F * ny;
+      slots.bottom_damping[k] = f.damping * v_n;
     }
     if (!s.has_piston()) return;
     const double X = q[s.piston_x_index()], Y = q[s.piston_y_index()];
@@ -258,6 +248,8 @@ class GranularSystem {
     const auto& top = neighbors_.top_pairs();
     for (std::size_t k = 0; k < top.size(); ++k) {
       const std::uint32_t i = top.first[k], d = top.second[k];
+      if (i - lo >= span) continue;
+      slots.top[k] = {0.0, 0.0, 0.0};
       const double dx = s.box.dx(p.x[i], s.top.x[d] + X), dy = p.y[i] - Y;
       const double R_w = s.top.radius[d];
       const double reach = radius[i] + R_w;
@@ -269,10 +261,9 @@ class GranularSystem {
       const contact::NormalForce f = law_.force({reach - r, v_n, radius[i] * R_w / reach});
       const double F = f.elastic + f.damping;
       const double fx = F * nx, fy = F * ny;
-      sink(i, fx, fy);
-      totals.piston_force_x -= fx;
-      totals.piston_force_y -= fy;
-      totals.dissipation_grain_wall -= f.damping * v_n;
+      acc.x[i] += fx;
+      acc.y[i] += fy;
+      slots.top[k] = {fx, fy, f.damping * v_n};
     }
   }
 
@@ -317,292 +308,189 @@ class GranularSystem {
     return (part[0] + part[1]) + (part[2] + part[3]);
   }
 
-  /// One thread, or range 0 of a team: straight into a.
-  struct DirectSink {
-    state::Components<double> acc;
-    void operator()(std::uint32_t i, std::uint32_t j, double fx, double fy, double /*damping_power*/) const {
-      acc.x[i] += fx;
-      acc.y[i] += fy;
-      acc.x[j] -= fx;
-      acc.y[j] -= fy;
-    }
-  };
-  struct DirectWallSink {
-    state::Components<double> acc;
-    void operator()(std::uint32_t i, double fx, double fy) const {
-      acc.x[i] += fx;
-      acc.y[i] += fy;
-    }
-  };
+  /// Grains per block of the grain-pair dissipation sum: a member's block is a whole number
+  /// of them (but the last member's), so each block's partial sum is one member's.
+  static constexpr std::uint32_t kDissipationBlock = 64;
+  /// The partial sums sit one cache line apart: two members never write one line.
+  static constexpr std::size_t kLineDoubles = 8;
 
-  /// A contribution to a grain that an earlier range also touches, added later in order.
-  struct Deferred {
-    std::uint32_t grain;
-    double fx, fy;
-  };
-
-  /// Range r ≥ 1 of a team, on its compact copy: slot s < owned is a grain the range owns
-  /// (summed straight into a: no other range writes it during the force run), a later slot one
-  /// an earlier range owns (deferred, by grain index); the damping terms kept in order. The
-  /// buffers are sized at the split (upper bounds): no allocation and no capacity check in the
-  /// loop.
-  struct RangeSink {
-    std::uint32_t owned;               // slots [0, owned) are the range's own grains
-    const std::uint32_t* grain;        // grain of each slot
-    double* acc_x;                     // a, by grain: the owned grains' sums
-    double* acc_y;
-    Deferred* deferred;
-    double* terms;
-    std::size_t n_deferred = 0, n_terms = 0;
-    void operator()(std::uint32_t si, std::uint32_t sj, double fx, double fy, double damping_power) {
-      if (si < owned) {
-        acc_x[grain[si]] += fx;
-        acc_y[grain[si]] += fy;
-      } else {
-        deferred[n_deferred++] = {grain[si], fx, fy};
+  /// A member's grain pairs: the force on i (first) and on j (second) each where the grain is
+  /// the member's (every grain when kWhole: one member), and the damping power into the
+  /// dissipation block of i, if i is its own. The partial sum of the block in hand is kept in a
+  /// register and stored when another block comes (flush() at the end): the same subtractions,
+  /// in the same order, as one read-modify-write each, without the chain through memory.
+  template <bool kWhole>
+  struct MemberSink {
+    static constexpr std::uint32_t kNoBlock = 0xFFFFFFFFu;
+    std::uint32_t lo, span;  // the member's grains: [lo, lo + span)
+    double* ax;
+    double* ay;
+    double* block_dissipation;
+    std::uint32_t block = kNoBlock;
+    double partial = 0.0;
+    void operator()(std::uint32_t i, std::uint32_t j, double fx, double fy, double damping_power) {
+      if (kWhole || i - lo < span) {
+        ax[i] += fx;
+        ay[i] += fy;
+        const std::uint32_t b = i / kDissipationBlock;
+        if (b != block) {
+          flush();
+          block = b;
+          partial = block_dissipation[b * kLineDoubles];
+        }
+        partial -= damping_power;
       }
       // −fx added later is the same IEEE operation as fx subtracted now.
-      if (sj < owned) {
-        acc_x[grain[sj]] -= fx;
-        acc_y[grain[sj]] -= fy;
-      } else {
-        deferred[n_deferred++] = {grain[sj], -fx, -fy};
+      if (kWhole || j - lo < span) {
+        ax[j] -= fx;
+        ay[j] -= fy;
       }
-      terms[n_terms++] = damping_power;
+    }
+    void flush() {
+      if (block != kNoBlock) block_dissipation[block * kLineDoubles] = partial;
     }
   };
-  /// The walls on a team: every contribution deferred (they follow all grain pairs), into a
-  /// buffer sized at the split.
-  struct WallDeferSink {
-    Deferred* out;
-    std::size_t n = 0;
-    void operator()(std::uint32_t i, double fx, double fy) { out[n++] = {i, fx, fy}; }
+
+  /// The forces on the grains [lo, hi), complete: zeroed, their grain pairs (the count pairs
+  /// (first[k], second[k]) that list one of them, in list order), their walls, the last pass.
+  void add_member(const state::Coords& q, const state::Coords& v, const Views& g, std::uint32_t lo,
+                  std::uint32_t hi, const std::uint32_t* first, const std::uint32_t* second,
+                  std::size_t count) const {
+    if (lo >= hi) return;  // a member left without grains (fewer blocks than members)
+    double* ax = g.acc.x.data();
+    double* ay = g.acc.y.data();
+    for (std::uint32_t i = lo; i < hi; ++i) ax[i] = ay[i] = 0.0;
+    double* blocks = block_dissipation_.data();
+    for (std::uint32_t b = lo / kDissipationBlock; b * kDissipationBlock < hi; ++b) blocks[b * kLineDoubles] = 0.0;
+    if (lo == 0 && hi == geometry_.grain_count())
+      for_each_grain_contact(g, first, second, 0, count, MemberSink<true>{lo, hi - lo, ax, ay, blocks}).flush();
+    else
+      for_each_grain_contact(g, first, second, 0, count, MemberSink<false>{lo, hi - lo, ax, ay, blocks}).flush();
+    add_wall_contacts(q, v, g, lo, hi - lo);
+    // Restrict pointers: the arrays do not overlap, so GCC vectorises the loop.
+    const LastPass last = last_pass();
+    double* __restrict rx = ax;
+    double* __restrict ry = ay;
+    const double* __restrict vx = g.w.x.data();
+    const double* __restrict vy = g.w.y.data();
+    for (std::uint32_t i = lo; i < hi; ++i) last(rx[i], ry[i], vx[i], vy[i]);
+  }
+
+  /// The wall pairs' forces and damping powers, by pair, for sum_totals.
+  struct WallTerms {
+    double fx, fy, damping;
+  };
+  struct WallSlots {
+    std::vector<double> bottom_damping;
+    std::vector<WallTerms> top;
   };
 
-  /// Per range: what it computes and leaves for the merge. Cache-line aligned, so ranges
-  /// running at once on two threads do not write to one line.
-  struct alignas(64) RangeScratch {
-    std::vector<std::uint32_t> zeroes;   // range 0: the grains it owns, set to 0 in a first
-    // Range ≥ 1: its compact copy. grain[s] is the grain in slot s, the owned ones first, then
-    // those an earlier range owns; its pairs as slot pairs, in list order.
-    std::vector<std::uint32_t> grain;
-    std::uint32_t owned = 0;
-    std::vector<std::uint32_t> slot_first, slot_second;
-    std::vector<double> radius;                   // per slot
-    std::vector<double> qx, qy, vx, vy;           // per slot, gathered before each run
-    std::vector<Deferred> deferred;
-    std::vector<double> terms;
-    std::size_t n_deferred = 0;
-    double dissipation_through = 0.0;    // −Σ damping_power over ranges 0 … r, in list order
-    parallel::Signal complete;           // raised when dissipation_through is set
+  /// Sizes the slots and blocks for this evaluation (no allocation while the lists keep their
+  /// sizes).
+  void prepare_sums(std::size_t n) const {
+    wall_slots_.bottom_damping.resize(neighbors_.bottom_pairs().size());
+    wall_slots_.top.resize(neighbors_.top_pairs().size());
+    block_dissipation_.resize(kLineDoubles * ((n + kDissipationBlock - 1) / kDissipationBlock));
+  }
+
+  /// The totals from the slots and blocks, each in its fixed order.
+  ForceTotals sum_totals(std::size_t n) const {
+    ForceTotals totals;
+    double grain_grain = 0.0;
+    for (std::size_t b = 0; b * kDissipationBlock < n; ++b) grain_grain += block_dissipation_[b * kLineDoubles];
+    totals.dissipation_grain_grain = grain_grain;
+    for (const double d : wall_slots_.bottom_damping) totals.dissipation_grain_wall -= d;
+    if (geometry_.has_piston()) {
+      for (const WallTerms& t : wall_slots_.top) {
+        totals.piston_force_x -= t.fx;
+        totals.piston_force_y -= t.fy;
+        totals.dissipation_grain_wall -= t.damping;
+      }
+    }
+    return totals;
+  }
+
+  /// A member's listed grain pairs, in list order. Cache-line aligned: members fill theirs at
+  /// once.
+  struct alignas(64) MemberPairs {
+    std::vector<std::uint32_t> first, second;
   };
 
-  /// The cut of the grain list into the team's ranges, valid for one list build.
+  /// The cut of the grains into the team's members, valid for one list build.
   struct Split {
-    std::size_t ranges = 0;               // 0: not computed for the current team
-    std::uint64_t built = 0;              // neighbors_.rebuild_count() it was made for
-    std::vector<std::size_t> bounds;      // range r is [bounds[r], bounds[r+1])
-    std::vector<double> cost_before;      // the work of the first k pairs (update_split)
-    std::vector<std::uint8_t> owner;      // per grain: first range listing it (0 if none)
-    std::vector<std::uint32_t> slot;      // per grain: its slot in range slot_range[grain] …
-    std::vector<std::uint8_t> slot_range; // … (scratch while the slots are made)
-    std::vector<RangeScratch> scratch;    // per range
-    std::vector<Deferred> walls;          // the wall contributions, in order
-    std::size_t n_walls = 0;
-    ForceTotals wall_totals;              // the sums over the wall pairs
-    std::uint32_t stamp = 0;              // one per evaluation, for the signals
+    std::size_t members = 0;            // 0: not computed for the current team
+    std::uint64_t built = 0;            // neighbors_.rebuild_count() it was made for
+    std::vector<std::uint32_t> cut;     // member t owns the grains [cut[t], cut[t + 1])
+    std::vector<double> work;           // per dissipation block: the work of its grains' pairs
+    std::vector<std::uint8_t> owner;    // per dissipation block: its member
+    std::vector<MemberPairs> pairs;     // per member
+    std::size_t shared = 0;             // listed pairs in two members' lists
   };
 
-  static constexpr std::uint8_t kUnlisted = 0xFF;
-  static constexpr std::uint32_t kNoSlot = 0xFFFFFFFFu;
-
-  /// Range sizes, in units of the first pass over one listed pair: a touching pair costs
-  /// kTouchingCost more (its force, in the second pass, and the range's sums and deferred
-  /// terms; 2.5 balanced the two ranges' times at N = 4000 best of 1.5, 2.5, 3.5, where the
-  /// instruction counts alone, 36 per listed and 55 per touching pair, would say 1.5). The
-  /// touching fraction is far from uniform in the sheared layer: about 0.75 in the dense
-  /// bottom and below 0.1 in the dilated, gas-like top next to the piston (measured,
-  /// N = 4000, U = 14), so a cut by pair count left
-  /// range 0 (the bottom) with twice range 1's time. Which pairs touch is taken from the
-  /// positions of the first evaluation after each list build; it changes little in a list's
-  /// life. Range 0 also takes the walls (about a pair each); a later range's pairs each cost
-  /// about kChainCost more (the deferred list and the terms it keeps, and the chain of
-  /// subtractions afterwards). The serial gather and merge are not balanced. Only the speed
-  /// depends on these: any cut gives the same bits.
+  /// Pair costs, in units of the first pass over one listed pair: a touching pair costs
+  /// kTouchingCost more (its force, in the second pass; 2.5 balanced two threads' times at
+  /// N = 4000 best of 1.5, 2.5, 3.5, where the instruction counts alone, 36 per listed and 55 per
+  /// touching pair, would say 1.5). The touching fraction is far from uniform in the sheared
+  /// layer: about 0.75 in the dense bottom and below 0.1 in the dilated, gas-like top next to
+  /// the piston (measured, N = 4000, U = 14), so a cut by pair count would leave the bottom's
+  /// member with twice the top's work. Which pairs touch is taken from the positions of the
+  /// first evaluation after each list build; it changes little in a list's life. A wall pair
+  /// costs 1 + kTouchingCost. Only the speed depends on these: any cut gives the same bits.
   static constexpr double kTouchingCost = 2.5;
-  static constexpr double kChainCost = 0.3;
 
   void update_split(const Views& g, std::size_t n) const {
-    const std::size_t ranges = team_->size();
+    const std::size_t members = team_->size();
     const auto& gg = neighbors_.grain_pairs();
-    if (split_.ranges == ranges && split_.built == neighbors_.rebuild_count() && split_.owner.size() == n)
-      return;
+    if (split_.members == members && split_.built == neighbors_.rebuild_count() && split_.cut.back() == n) return;
     Split& sp = split_;
-    sp.ranges = ranges;
+    sp.members = members;
     sp.built = neighbors_.rebuild_count();
-    // cost_before[k]: the work of pairs [0, k).
-    std::vector<double>& cost_before = sp.cost_before;
-    cost_before.resize(gg.size() + 1);
-    cost_before[0] = 0.0;
+    // The work of each block's grains: every pair is counted at its lower grain's block.
+    const std::size_t n_blocks = (n + kDissipationBlock - 1) / kDissipationBlock;
+    sp.work.assign(n_blocks, 0.0);
     const scene::Box box = geometry_.box;
     for (std::size_t k = 0; k < gg.size(); ++k) {
       const std::uint32_t i = gg.first[k], j = gg.second[k];
       const double dx = box.dx(g.p.x[i], g.p.x[j]), dy = g.p.y[i] - g.p.y[j];
       const double reach = g.radius[i] + g.radius[j];
       const bool touching = dx * dx + dy * dy < reach * reach;
-      cost_before[k + 1] = cost_before[k] + 1.0 + (touching ? kTouchingCost : 0.0);
+      sp.work[std::min(i, j) / kDissipationBlock] += 1.0 + (touching ? kTouchingCost : 0.0);
     }
-    // Equal work W: range 0 has W − walls, every later range W / (1 + c).
-    const double P = cost_before.back(), c = kChainCost;
-    const std::size_t n_walls = neighbors_.bottom_pairs().size() + neighbors_.top_pairs().size();
-    const double work = (P + static_cast<double>(n_walls)) / (1.0 + static_cast<double>(ranges - 1) / (1.0 + c));
-    sp.bounds.assign(ranges + 1, gg.size());
-    sp.bounds[0] = 0;
-    double end = work - static_cast<double>(n_walls);
-    for (std::size_t r = 1; r < ranges; ++r) {
-      const auto at = std::lower_bound(cost_before.begin(), cost_before.end(), end);
-      sp.bounds[r] = std::max(sp.bounds[r - 1], static_cast<std::size_t>(at - cost_before.begin()));
-      sp.bounds[r] = std::min(sp.bounds[r], gg.size());
-      end += work / (1.0 + c);
+    for (const auto* walls : {&neighbors_.bottom_pairs(), &neighbors_.top_pairs()})
+      for (const std::uint32_t i : walls->first) sp.work[i / kDissipationBlock] += 1.0 + kTouchingCost;
+    double total = 0.0;
+    for (const double w : sp.work) total += w;
+    // Member t's blocks start where the work before them reaches t / members of the total.
+    sp.cut.assign(members + 1, static_cast<std::uint32_t>(n));
+    sp.cut[0] = 0;
+    sp.owner.assign(n_blocks, 0);
+    double before = 0.0;
+    std::size_t t = 0;
+    for (std::size_t b = 0; b < n_blocks; ++b) {
+      while (t + 1 < members && before >= total * static_cast<double>(t + 1) / static_cast<double>(members)) {
+        ++t;
+        sp.cut[t] = static_cast<std::uint32_t>(b * kDissipationBlock);
+      }
+      sp.owner[b] = static_cast<std::uint8_t>(t);
+      before += sp.work[b];
     }
-    sp.owner.assign(n, kUnlisted);
-    sp.slot.assign(n, kNoSlot);
-    sp.slot_range.assign(n, kUnlisted);
-    sp.scratch.resize(ranges);
-    for (std::size_t k = 0; k < sp.bounds[1]; ++k) sp.owner[gg.first[k]] = sp.owner[gg.second[k]] = 0;
-    for (std::size_t r = 1; r < ranges; ++r) {
-      RangeScratch& rs = sp.scratch[r];
-      const std::size_t begin = sp.bounds[r], end_r = sp.bounds[r + 1];
-      // Slots: first the grains this range owns, in order of appearance, then the others.
-      rs.grain.clear();
-      for (std::size_t k = begin; k < end_r; ++k) {
-        for (const std::uint32_t i : {gg.first[k], gg.second[k]}) {
-          if (sp.owner[i] != kUnlisted) continue;
-          sp.owner[i] = sp.slot_range[i] = static_cast<std::uint8_t>(r);
-          sp.slot[i] = static_cast<std::uint32_t>(rs.grain.size());
-          rs.grain.push_back(i);
-        }
-      }
-      rs.owned = static_cast<std::uint32_t>(rs.grain.size());
-      std::size_t deferred = 0;
-      rs.slot_first.resize(end_r - begin);
-      rs.slot_second.resize(end_r - begin);
-      for (std::size_t k = begin; k < end_r; ++k) {
-        for (int side = 0; side < 2; ++side) {
-          const std::uint32_t i = side == 0 ? gg.first[k] : gg.second[k];
-          if (sp.owner[i] != r) {
-            ++deferred;
-            if (sp.slot_range[i] != r) {  // an earlier range's grain, not yet a slot here
-              sp.slot_range[i] = static_cast<std::uint8_t>(r);
-              sp.slot[i] = static_cast<std::uint32_t>(rs.grain.size());
-              rs.grain.push_back(i);
-            }
-          }
-          (side == 0 ? rs.slot_first : rs.slot_second)[k - begin] = sp.slot[i];
-        }
-      }
-      rs.radius.resize(rs.grain.size());
-      for (std::size_t slot = 0; slot < rs.grain.size(); ++slot)
-        rs.radius[slot] = geometry_.grains.radius[rs.grain[slot]];
-      for (auto* x : {&rs.qx, &rs.qy, &rs.vx, &rs.vy}) x->resize(rs.grain.size());
-      rs.deferred.resize(deferred);
-      rs.terms.resize(end_r - begin);
+    sp.pairs.resize(members);
+    for (MemberPairs& m : sp.pairs) {
+      m.first.clear();
+      m.second.clear();
     }
-    RangeScratch& first = sp.scratch[0];
-    first.zeroes.clear();
-    for (std::size_t i = 0; i < n; ++i) {
-      if (sp.owner[i] == kUnlisted) sp.owner[i] = 0;  // in no grain pair: range 0 zeroes it
-      if (sp.owner[i] == 0) first.zeroes.push_back(static_cast<std::uint32_t>(i));
+    sp.shared = 0;
+    for (std::size_t k = 0; k < gg.size(); ++k) {
+      const std::uint32_t i = gg.first[k], j = gg.second[k];
+      const std::uint8_t oi = sp.owner[i / kDissipationBlock], oj = sp.owner[j / kDissipationBlock];
+      sp.pairs[oi].first.push_back(i);
+      sp.pairs[oi].second.push_back(j);
+      if (oj != oi) {
+        sp.pairs[oj].first.push_back(i);
+        sp.pairs[oj].second.push_back(j);
+        ++sp.shared;
+      }
     }
-    sp.walls.resize(n_walls);
-  }
-
-  /// Grain and wall pairs on the team (the header's scheme); sets the grain-pair dissipation
-  /// and the wall sums in totals.
-  void add_contacts_on_team(const state::Coords& q, const state::Coords& v, const Views& g,
-                            ForceTotals& totals) const {
-    update_split(g, geometry_.grain_count());
-    Split& sp = split_;
-    if (++sp.stamp == 0) sp.stamp = 1;  // 0 is a fresh signal's value
-    const std::uint32_t stamp = sp.stamp;
-    const std::size_t last = sp.ranges - 1;
-    const auto& gg = neighbors_.grain_pairs();
-    // noexcept: a later range waits for the earlier one's signal, so none may leave early.
-    team_->run(sp.ranges, [&](std::size_t range) noexcept {
-      RangeScratch& rs = sp.scratch[range];
-      if (range == 0) {
-        for (const std::uint32_t i : rs.zeroes) g.acc.x[i] = g.acc.y[i] = 0.0;
-        DirectSink direct{g.acc};
-        rs.dissipation_through =
-            for_each_grain_contact(g, gg.first.data(), gg.second.data(), 0, sp.bounds[1], direct);
-        rs.n_deferred = 0;
-        rs.complete.raise(stamp);
-        ForceTotals wall_totals;
-        WallDeferSink walls{sp.walls.data()};
-        for_each_wall_contact(q, v, g, walls, wall_totals);
-        sp.n_walls = walls.n;
-        sp.wall_totals = wall_totals;
-        return;
-      }
-      // Its compact copy, gathered by the range itself: with the grains in cell order most of
-      // its grains are in the block this thread has just drifted (parallel::block_of).
-      for (std::size_t slot = 0; slot < rs.grain.size(); ++slot) {
-        const std::uint32_t i = rs.grain[slot];
-        rs.qx[slot] = g.p.x[i];
-        rs.qy[slot] = g.p.y[i];
-        rs.vx[slot] = g.w.x[i];
-        rs.vy[slot] = g.w.y[i];
-      }
-      const Views mine{{std::span<const double>(rs.qx), std::span<const double>(rs.qy)},
-                       {std::span<const double>(rs.vx), std::span<const double>(rs.vy)},
-                       g.acc,
-                       rs.radius.data()};
-      for (std::size_t slot = 0; slot < rs.owned; ++slot) g.acc.x[rs.grain[slot]] = g.acc.y[rs.grain[slot]] = 0.0;
-      RangeSink sink{rs.owned, rs.grain.data(), g.acc.x.data(), g.acc.y.data(), rs.deferred.data(),
-                     rs.terms.data()};
-      for_each_grain_contact(mine, rs.slot_first.data(), rs.slot_second.data(), 0, rs.slot_first.size(), sink);
-      rs.n_deferred = sink.n_deferred;
-      // The dissipation chain goes on here, off the calling thread: it needs only the sum
-      // through the range before (a later chunk may wait for an earlier one).
-      const RangeScratch& before = sp.scratch[range - 1];
-      before.complete.await(stamp);
-      double dissipation = before.dissipation_through;
-      for (std::size_t k = 0; k < sink.n_terms; ++k) dissipation -= rs.terms[k];
-      rs.dissipation_through = dissipation;
-      rs.complete.raise(stamp);
-    });
-    // The merge, a second run: chunk c completes the grains range c owns, each in the one-
-    // thread order (its own sum, then what later ranges deferred to it, in range order, then
-    // the walls), and makes them accelerations. A grain's contributions all come from one
-    // chunk, and chunk c writes only its range's grains: no order changes, no line is written
-    // by two chunks at once except where two ranges' grains share one.
-    team_->run(sp.ranges, [&](std::size_t c) noexcept {
-      const RangeScratch& mine = sp.scratch[c];
-      const auto add_if_mine = [&](const Deferred* d, std::size_t count) {
-        for (std::size_t k = 0; k < count; ++k) {
-          if (sp.owner[d[k].grain] != c) continue;
-          g.acc.x[d[k].grain] += d[k].fx;
-          g.acc.y[d[k].grain] += d[k].fy;
-        }
-      };
-      for (std::size_t r = c + 1; r < sp.ranges; ++r)  // only a later range defers to range c
-        add_if_mine(sp.scratch[r].deferred.data(), sp.scratch[r].n_deferred);
-      add_if_mine(sp.walls.data(), sp.n_walls);
-      const LastPass last = last_pass();
-      const auto to_acceleration = [&](std::uint32_t i) { last(g.acc.x[i], g.acc.y[i], g.w.x[i], g.w.y[i]); };
-      if (c == 0) {
-        for (const std::uint32_t i : mine.zeroes) to_acceleration(i);
-      } else {
-        for (std::size_t slot = 0; slot < mine.owned; ++slot) to_acceleration(mine.grain[slot]);
-      }
-    });
-    totals.dissipation_grain_grain = sp.scratch[last].dissipation_through;
-    totals.piston_force_x = sp.wall_totals.piston_force_x;
-    totals.piston_force_y = sp.wall_totals.piston_force_y;
-    totals.dissipation_grain_wall = sp.wall_totals.dissipation_grain_wall;
-    std::size_t deferred = sp.n_walls;
-    for (std::size_t r = 1; r < sp.ranges; ++r) deferred += sp.scratch[r].n_deferred;
-    last_deferred_ = deferred;
   }
 
   const SceneGeometry& geometry_;
@@ -611,7 +499,9 @@ class GranularSystem {
   double drag_;                               // η [1/τ]
   parallel::ThreadTeam* team_ = nullptr;      // not owned; nullptr: one thread
   mutable Split split_;
-  mutable std::size_t last_deferred_ = 0;
+  mutable WallSlots wall_slots_;
+  mutable std::vector<double> block_dissipation_;  // one partial sum per line (kLineDoubles)
+  mutable std::size_t last_shared_ = 0;
   mutable ForceTotals last_;
   mutable bool capture_acceleration_ = false;
   mutable state::Coords captured_;

@@ -19,13 +19,16 @@
 /// reset() whenever the force field changes outside the stepper (STYLE P4).
 ///
 /// On a thread team (set_team, integrator.threads) the two element-wise passes run in chunks,
-/// one per member, cut by parallel::block_of over the grain blocks of the engine's layout
+/// one per member, cut by parallel::grains_of (the force members' blocks when the engine gives
+/// them, else equal blocks) over the grain blocks of the engine's layout
 /// [x | y | rest]: chunk c updates its block of x, its block of y, and the last chunk the rest
 /// (the piston's entries). Each element gets the same operations as in the odeint algebra's
 /// loop, so the bits do not depend on the team (threads_test.cpp).
 #include <cstddef>
+#include <cstdint>
 #include <type_traits>
 #include <utility>
+#include <vector>
 
 #include <boost/numeric/odeint/algebra/algebra_dispatcher.hpp>
 #include <boost/numeric/odeint/algebra/operations_dispatcher.hpp>
@@ -122,9 +125,11 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
   /// calling thread), for states laid out [block | block | rest] (see the header comment); the
   /// team must outlive the steps. Any block ≤ size/2 updates every element once, so block
   /// only decides who updates what (a state shorter than 2 blocks takes the algebra's loop).
-  void set_team(parallel::ThreadTeam* team, std::size_t block) noexcept {
+  void set_team(parallel::ThreadTeam* team, std::size_t block,
+                const std::vector<std::uint32_t>* grain_cut = nullptr) noexcept {
     team_ = team;
     block_ = block;
+    grain_cut_ = grain_cut;
   }
 
   /// v_half = v + ½ a dt and then q + v_half dt for one element: the step's first two
@@ -213,7 +218,7 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
   void for_each_on_team(const Op& op, First& first, Rest&... rest) const {
     const std::size_t size = first.size(), block = block_, chunks = team_->size();
     team_->run(chunks, [&](std::size_t c) {
-      const auto [begin, end] = parallel::block_of(block, chunks, c);
+      const auto [begin, end] = parallel::grains_of(grain_cut_, block, chunks, c);
       for (std::size_t i = begin; i < end; ++i) op(first[i], rest[i]...);
       for (std::size_t i = block + begin; i < block + end; ++i) op(first[i], rest[i]...);
       if (c + 1 == chunks)
@@ -230,6 +235,7 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
   resizer_type resizer_;
   parallel::ThreadTeam* team_ = nullptr;  // not owned; nullptr: one thread
   std::size_t block_ = 0;                 // the grain count of the state's layout
+  const std::vector<std::uint32_t>* grain_cut_ = nullptr;  // not owned: the chunks' grains
   bool first_call_ = true;
   wrapped_acceleration_type a_;
 };

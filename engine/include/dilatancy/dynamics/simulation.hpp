@@ -313,9 +313,11 @@ class Simulation {
     std::unique_ptr<parallel::ThreadTeam> team =
         threads == 1 ? nullptr : std::make_unique<parallel::ThreadTeam>(threads);
     system_.set_team(team.get());
-    neighbors_.set_team(team.get());
-    if constexpr (requires { stepper_.set_team(team.get(), std::size_t{0}); })
-      stepper_.set_team(team.get(), geometry_.grain_count());
+    // The element-wise passes follow the force evaluation's cut of the grains.
+    const std::vector<std::uint32_t>* cut = &system_.grain_cut();
+    neighbors_.set_team(team.get(), cut);
+    if constexpr (requires { stepper_.set_team(team.get(), std::size_t{0}, cut); })
+      stepper_.set_team(team.get(), geometry_.grain_count(), cut);
     team_ = std::move(team);  // the old team ends here, after nobody refers to it
   }
   [[nodiscard]] std::size_t threads() const noexcept { return team_ ? team_->size() : 1; }

@@ -78,8 +78,12 @@ class VerletList {
   /// Search the grain pairs on this team at every rebuild, and make the staleness check's
   /// first pass on it, from now on (nullptr or a team of 1: on the calling thread); the team
   /// must outlive the calls. The lists are the same, pair for pair: the search is cut by cells
-  /// and the pieces joined in cell order; the check ORs per-block answers.
-  void set_team(parallel::ThreadTeam* team) noexcept { team_ = team; }
+  /// and the pieces joined in cell order; the check ORs per-block answers, over the blocks of
+  /// `grain_cut` when it fits (parallel::grains_of; it must outlive the calls).
+  void set_team(parallel::ThreadTeam* team, const std::vector<std::uint32_t>* grain_cut = nullptr) noexcept {
+    team_ = team;
+    grain_cut_ = grain_cut;
+  }
 
  private:
   /// A wall row's disks bucketed by x column (CSR), columns ≥ R_max + R_w,max + skin wide.
@@ -98,6 +102,7 @@ class VerletList {
                               double piston_x_offset, double piston_y, double margin) const noexcept;
   double skin_;  // [σ1]
   parallel::ThreadTeam* team_ = nullptr;  // not owned
+  const std::vector<std::uint32_t>* grain_cut_ = nullptr;  // not owned: the check's blocks
   std::vector<std::size_t> cell_cuts_;       // chunk c searches cells [cut c, cut c+1)
   std::vector<PairIndices> chunk_pairs_;     // chunks ≥ 1: their part of the grain pairs
   scene::Box box_{1.0};

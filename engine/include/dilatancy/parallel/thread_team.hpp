@@ -27,32 +27,25 @@
 
 namespace dilatancy::parallel {
 
-/// A flag that one chunk of a run raises for a later chunk of the same run, which may wait
-/// for it: chunks are taken in increasing order, so the chunk waited for has been taken and is
-/// running or done, never queued behind its waiter (a chunk must not wait for a later one).
-/// Values are stamps, one per run, so a flag is never reset. Copies start lowered: a flag is
-/// scratch of one run, not state.
-class Signal {
- public:
-  Signal() = default;
-  Signal(const Signal&) noexcept {}
-  Signal& operator=(const Signal&) noexcept { return *this; }
-  /// Release: what the raising chunk wrote is visible to a waiter that returns.
-  void raise(std::uint32_t stamp) noexcept;
-  /// Returns once raise(stamp) has been called: spins, then sleeps.
-  void await(std::uint32_t stamp) const noexcept;
-
- private:
-  std::atomic<std::uint32_t> stamp_{0};
-};
-
 /// Chunk c of `chunks` equal blocks of [0, n): [first, second). The element-wise loops of a
-/// step (stepper updates, staleness check, the acceleration's last pass) cut the grain indices
-/// this way; with the grains in cell order (integrator.sort_every) block c is about the grains
-/// force range c owns, so each thread mostly touches the cache lines it wrote last.
+/// step (stepper updates, staleness check) cut the grain indices this way when the force
+/// evaluation has not cut them yet (grains_of).
 [[nodiscard]] constexpr std::pair<std::size_t, std::size_t> block_of(std::size_t n, std::size_t chunks,
                                                                      std::size_t c) noexcept {
   return {n * c / chunks, n * (c + 1) / chunks};
+}
+
+/// Chunk c's grains among n: [cut[c], cut[c + 1]) when `cut` holds chunks + 1 bounds from 0 to
+/// n (the force evaluation's cut of the grains into its members' blocks, granular_system.hpp),
+/// otherwise block_of(n, chunks, c). The element-wise passes of a step (stepper updates,
+/// staleness check) follow the force members' blocks this way, so that each thread updates
+/// and checks the grains whose forces it sums: their lines stay in its core's cache.
+[[nodiscard]] inline std::pair<std::size_t, std::size_t> grains_of(const std::vector<std::uint32_t>* cut,
+                                                                   std::size_t n, std::size_t chunks,
+                                                                   std::size_t c) noexcept {
+  if (cut != nullptr && cut->size() == chunks + 1 && cut->front() == 0 && cut->back() == n)
+    return {(*cut)[c], (*cut)[c + 1]};
+  return block_of(n, chunks, c);
 }
 
 class ThreadTeam {
