@@ -29,8 +29,9 @@
 ///   - the calling thread then sums the slots and the blocks in order, and the piston's entries.
 /// With the grains in cell order (integrator.sort_every, on by default) an index block is a
 /// slab of the layer, and only the pairs across a slab's edge are computed twice (at N = 4000
-/// on two threads, 98 of 10,589 listed pairs). The cut only decides who does what, never the order of an addition: any cut gives the
-/// same bits (threads_test.cpp compares 1, 2 and 3 threads).
+/// on two threads, 98 of 10,589 listed pairs). The cut only decides who does what, never the
+/// order of an addition: any cut gives the same bits (threads_test.cpp compares 1, 2 and 3
+/// threads).
 ///
 /// This needs the compiler not to contract a·b + c into an FMA in one path and not in the
 /// other; the build passes -ffp-contract=off.

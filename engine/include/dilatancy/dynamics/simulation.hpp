@@ -6,9 +6,10 @@
 /// Threads (integrator.threads): set_threads(T) gives the step a persistent team of T threads,
 /// shared by the force evaluation (granular_system.hpp), the staleness check and the
 /// neighbour search at a list rebuild (verlet_list.hpp), and HalfStepVerlet's element-wise
-/// updates. The loops over grains are cut into equal index blocks (parallel::block_of), which
-/// with the grains in cell order (below) are about the force ranges, so each thread mostly
-/// touches its own cache lines. The piston, the CVODE sub-steps, the energy account and
+/// updates. The force evaluation cuts the grains into index blocks balanced by work, one per
+/// thread, and the element-wise loops follow that cut (parallel::grains_of); with the grains in
+/// cell order (below) a block is a slab of the layer, so each thread mostly touches its own
+/// cache lines. The piston, the CVODE sub-steps, the energy account and
 /// odeint's velocity_verlet stay on the calling thread. Each part keeps the order of its sums,
 /// so a run is the same bit for bit with any T (docs/performance.md, "Two threads").
 ///
