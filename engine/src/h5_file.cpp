@@ -309,6 +309,22 @@ bool is_numeric(hid_t type) {
   return c == H5T_INTEGER || c == H5T_FLOAT;
 }
 
+/// The widest number any writer stores: a 16-byte long double (HDF5's own types end at 8).
+constexpr std::size_t kWidestNumber = 16;
+
+/// A numeric type read from a file is refused when its numbers are wider than kWidestNumber.
+/// The size is read from the file, and HDF5 allocates and clears a conversion buffer of at
+/// least one element before it reads anything: a damaged size (1.6e9 bytes a double) made a
+/// 15 kB checkpoint take 1.6 GB and 4.5 s, for a dataset of no elements at all
+/// (tests/fuzz/regressions/checkpoint/number_size_1.6GB.h5).
+void require_plausible_width(hid_t type, const std::filesystem::path& file, const std::string& what) {
+  const std::size_t size = H5Tget_size(type);
+  if (size == 0 || size > kWidestNumber)
+    throw core::ConfigError(file.string() + ": " + what + " holds " + std::to_string(size) +
+                            "-byte numbers: expected numbers of at most " + std::to_string(kWidestNumber) +
+                            " bytes (a damaged file?)");
+}
+
 }  // namespace
 
 void H5Group::require_numeric_dataset(std::string_view name) const {
@@ -321,6 +337,7 @@ void H5Group::require_numeric_dataset(std::string_view name) const {
   if (!is_numeric(type.get()))
     throw core::ConfigError(file_.string() + ": dataset '" + path_of(n) + "' holds " +
                             class_name(type.get()) + ": expected numbers");
+  require_plausible_width(type.get(), file_, "dataset '" + path_of(n) + "'");
 }
 
 void H5Group::refuse_unreadable(std::string_view name) const {
@@ -428,6 +445,7 @@ std::vector<T> H5Group::read_numeric(std::string_view name, Handle::hid mem_type
   const std::string n(name);
   Handle set(H5Dopen2(group_.get(), n.c_str(), H5P_DEFAULT), H5Dclose);
   std::vector<T> values(stored_count(set, shape, sizeof(T), file_, path_of(n)).count);
+  if (set.valid() && values.empty()) return values;  // nothing to read: HDF5 is not asked
   if (!set.valid() || H5Dread(set.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) < 0)
     refuse_unreadable(name);
   return values;
@@ -478,6 +496,7 @@ double H5Group::read_double_attribute(std::string_view name) const {
   if (!is_numeric(type.get()))
     throw core::ConfigError(file_.string() + ": attribute '" + path_of(n) + "' holds " +
                             class_name(type.get()) + ": expected a number");
+  require_plausible_width(type.get(), file_, "attribute '" + path_of(n) + "'");
   Handle space(H5Aget_space(attr.get()), H5Sclose);
   if (H5Sget_simple_extent_npoints(space.get()) != 1)
     throw core::ConfigError(file_.string() + ": attribute '" + path_of(n) +
@@ -746,8 +765,10 @@ std::int64_t H5Group::read_int64_attribute(std::string_view name) const {
     throw core::ConfigError(file_.string() + ": missing attribute '" + path_of(n) + "'");
   Handle type(H5Aget_type(attr.get()), H5Tclose);
   Handle space(H5Aget_space(attr.get()), H5Sclose);
-  if (H5Tget_class(type.get()) != H5T_INTEGER || H5Sget_simple_extent_npoints(space.get()) != 1 ||
-      H5Aread(attr.get(), H5T_NATIVE_INT64, &v) < 0)
+  if (H5Tget_class(type.get()) != H5T_INTEGER || H5Sget_simple_extent_npoints(space.get()) != 1)
+    throw core::ConfigError(file_.string() + ": attribute '" + path_of(n) + "' is not an integer");
+  require_plausible_width(type.get(), file_, "attribute '" + path_of(n) + "'");
+  if (H5Aread(attr.get(), H5T_NATIVE_INT64, &v) < 0)
     throw core::ConfigError(file_.string() + ": attribute '" + path_of(n) + "' is not an integer");
   return v;
 }

@@ -16,6 +16,19 @@ namespace {
 
 const std::filesystem::path kDir = std::filesystem::temp_directory_path();
 
+/// The message of the core::ConfigError that read() throws, or "no ConfigError".
+template <class Read>
+std::string config_error_of(Read&& read) {
+  try {
+    read();
+  } catch (const core::ConfigError& e) {
+    return e.what();
+  }
+  return "no ConfigError";
+}
+
+bool has(const std::string& text, std::string_view part) { return text.find(part) != std::string::npos; }
+
 TEST(H5File, DatasetsAndAttributesRoundTrip) {
   const auto path = kDir / "dilatancy_h5_roundtrip.h5";
   {
@@ -69,24 +82,13 @@ TEST(H5File, WrongTypesAreBadInputNamingThePath) {
   }
   const H5File f = H5File::open_read(path);
   const H5Group g = f.root().open_group("points");
-  auto message = [](auto&& read) {
-    try {
-      read();
-    } catch (const core::ConfigError& e) {
-      return std::string(e.what());
-    }
-    return std::string("no ConfigError");
-  };
-  const auto has = [](const std::string& text, std::string_view part) {
-    return text.find(part) != std::string::npos;
-  };
-  EXPECT_TRUE(has(message([&] { (void)g.read_doubles("U"); }),
+  EXPECT_TRUE(has(config_error_of([&] { (void)g.read_doubles("U"); }),
                   "dataset '/points/U' holds strings: expected numbers"));
-  EXPECT_TRUE(has(message([&] { (void)g.read_double_attribute("gamma"); }),
+  EXPECT_TRUE(has(config_error_of([&] { (void)g.read_double_attribute("gamma"); }),
                   "attribute '/points/gamma' holds strings: expected a number"));
-  EXPECT_TRUE(has(message([&] { (void)g.read_string_attribute("nope"); }),
+  EXPECT_TRUE(has(config_error_of([&] { (void)g.read_string_attribute("nope"); }),
                   "missing attribute '/points/nope'"));
-  EXPECT_TRUE(has(message([&] { (void)f.root().open_group("uc"); }), "missing group '/uc'"));
+  EXPECT_TRUE(has(config_error_of([&] { (void)f.root().open_group("uc"); }), "missing group '/uc'"));
 }
 
 // A damaged length of a variable-length string is refused before HDF5 allocates it: HDF5
@@ -201,6 +203,48 @@ TEST(H5File, WideCharactersOfVariableLengthStringsAreRefusedBeforeTheRead) {
     EXPECT_EQ(refused, 1) << "one of the two types was damaged";
     EXPECT_EQ(read, 1);
   }
+}
+
+// A number type wider than any writer stores is refused before HDF5 allocates a conversion
+// buffer for it: a damaged size (1.6e9 bytes a double) made a 15 kB checkpoint take 1.6 GB
+// for a dataset of no elements (tests/fuzz). HDF5 lets a float type be padded to any size,
+// so such files can be written whole, without damaging bytes.
+TEST(H5File, NumbersWiderThanSixteenBytesAreRefusedBeforeTheRead) {
+  const auto path = kDir / "dilatancy_h5_number_width.h5";
+  {
+    const hid_t file = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    const hid_t huge = H5Tcopy(H5T_IEEE_F64LE);
+    ASSERT_GE(H5Tset_size(huge, std::size_t{1} << 30), 0);  // 1 GiB a number, the fuzzer's kind
+    const hsize_t none = 0;
+    const hid_t empty = H5Screate_simple(1, &none, nullptr);
+    const hid_t set = H5Dcreate2(file, "window", huge, empty, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    ASSERT_GE(set, 0);
+    // 32 bytes: the smallest width refused, small enough for an attribute in the header.
+    const hid_t wide = H5Tcopy(H5T_IEEE_F64LE);
+    ASSERT_GE(H5Tset_size(wide, 32), 0);
+    const hid_t scalar = H5Screate(H5S_SCALAR);
+    const hid_t attr = H5Acreate2(file, "gamma", wide, scalar, H5P_DEFAULT, H5P_DEFAULT);
+    const double gamma = 10;
+    ASSERT_GE(H5Awrite(attr, H5T_NATIVE_DOUBLE, &gamma), 0);
+    const hid_t wide_int = H5Tcopy(H5T_STD_I64LE);
+    ASSERT_GE(H5Tset_size(wide_int, 32), 0);
+    const hid_t steps_attr = H5Acreate2(file, "steps", wide_int, scalar, H5P_DEFAULT, H5P_DEFAULT);
+    const std::int64_t steps = 7;
+    ASSERT_GE(H5Awrite(steps_attr, H5T_NATIVE_INT64, &steps), 0);
+    for (const hid_t id : {steps_attr, attr}) H5Aclose(id);
+    H5Dclose(set);
+    H5Sclose(scalar);
+    H5Sclose(empty);
+    for (const hid_t id : {wide_int, wide, huge}) H5Tclose(id);
+    H5Fclose(file);
+  }
+  const H5File f = H5File::open_read(path);
+  EXPECT_TRUE(has(config_error_of([&] { (void)f.root().read_doubles("window"); }),
+                  "dataset '/window' holds 1073741824-byte numbers: expected numbers of at most 16 bytes"));
+  EXPECT_TRUE(has(config_error_of([&] { (void)f.root().read_double_attribute("gamma"); }),
+                  "attribute '/gamma' holds 32-byte numbers: expected numbers of at most 16 bytes"));
+  EXPECT_TRUE(has(config_error_of([&] { (void)f.root().read_int64_attribute("steps"); }),
+                  "attribute '/steps' holds 32-byte numbers: expected numbers of at most 16 bytes"));
 }
 
 TEST(H5File, RefusesMissingAndNonHdf5Files) {
