@@ -231,12 +231,28 @@ StabilityReport check_stability(const scene::SceneConfig& s, std::optional<doubl
     worst = std::max({worst, dt / piston_dt_crit, p.omega * dt / kPistonOmegaDtMax * kSubstepTarget});
   const std::int64_t asked_substeps = s.integrator.substeps;
   std::int64_t substeps = asked_substeps > 0 ? asked_substeps : 1;
-  if (asked_substeps == 0 && worst > kStabilityWarnFraction)
-    substeps = static_cast<std::int64_t>(std::ceil(worst / kSubstepTarget));
+  bool too_many_substeps = false;
+  if (asked_substeps == 0 && worst > kStabilityWarnFraction) {
+    // Refused past kMaxSubsteps, before the count is made an integer: contact.k = 2e50 asked
+    // for 3.7e22 sub-steps, past any int64 (tests/fuzz, scene_toml). The sub-steps are then
+    // kept at the most, so that the figures below stay finite and name the limit too.
+    const double needed = std::ceil(worst / kSubstepTarget);
+    too_many_substeps = !(needed <= static_cast<double>(scene::kMaxSubsteps));
+    if (!too_many_substeps) {
+      substeps = static_cast<std::int64_t>(needed);
+    } else {
+      substeps = scene::kMaxSubsteps;
+      add(r, Severity::refusal, "integrator.dt",
+          "integrator.substeps = 0 (auto) would need " + format_double(needed) + " sub-steps (integrator.dt = " +
+              format_double(dt) + " is " + format_double(worst) + " of the explicit limit, contact.k = " +
+              format_double(s.contact.k) + "), more than the limit of " + std::to_string(scene::kMaxSubsteps) +
+              ": lower integrator.dt or contact.k");
+    }
+  }
   r.decision.substeps = substeps;
   const double h = dt / static_cast<double>(substeps);
   r.decision.step = h;
-  if (asked_substeps == 0 && substeps > 1)
+  if (asked_substeps == 0 && substeps > 1 && !too_many_substeps)
     add(r, Severity::note, "integrator.substeps",
         "integrator.substeps = 0 (auto) -> " + std::to_string(substeps) + " sub-steps of " +
             format_double(h) + ": integrator.dt = " + format_double(dt) + " is " +

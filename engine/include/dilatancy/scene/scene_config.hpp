@@ -137,6 +137,10 @@ void describe(ContactConfig& c, F&& field) {
   field("clip_attraction", c.clip_attraction, "clip net attractive contact forces to zero");
 }
 
+/// The most grain sub-steps per dt, asked (integrator.substeps) or automatic (the stability
+/// check refuses a scene that would need more).
+inline constexpr std::int64_t kMaxSubsteps = 10000;
+
 /// [integrator]
 struct IntegratorConfig {
   double dt = 1e-4;
@@ -153,7 +157,7 @@ void describe(IntegratorConfig& c, F&& field) {
   field("stepper", c.stepper, "\"half_step_verlet\" or \"velocity_verlet\" (odeint)");
   field("skin", c.skin, "neighbour-list skin [sigma1]", bounds::positive);
   field("substeps", c.substeps, "sub-steps per dt (0 = automatic, from the stability check)",
-        core::Bound{0.0, 1e4, false, false, "an integer in [0, 10000]"});
+        core::Bound{0.0, static_cast<double>(kMaxSubsteps), false, false, "an integer in [0, 10000]"});
   field("max_overlap", c.max_overlap,
         "largest overlap / smaller diameter: refused by the check, stops a run",
         core::Bound{0.0, 1.0, true, false, "a number in (0, 1]"});
