@@ -2,6 +2,7 @@
 //   run [SCENE.toml] --out RUN.h5 [--set table.key=value ...] [--resume] [--json] [--progress]
 //   describe [SCENE.toml] [--set ...]      the resolved scene and its derived numbers
 //   bench [--json] [--steps S] [--warmup W] [--cache DIR] [--case NAME ...] [--threads T,...]   speed
+//   bench --team [--grains G] [--threads T] [--json]   the cost of hand-offs between cores
 //   sweep SWEEP.toml --dir DIR [--jobs J] [--retry-failed] [--point K] [--slurm] [--dry-run]
 //   damping-study [--json] [--quick] [--out DIR]   IMEX vs sub-stepping for zeta >> 1
 //   precision [SCENE.toml] --out DIR [--json] [--quick]   error against run time (SPEC §6)
@@ -23,6 +24,7 @@
 #include "dilatancy/core/json_writer.hpp"
 #include "dilatancy/core/tool_main.hpp"
 #include "dilatancy/dynamics/bench.hpp"
+#include "dilatancy/parallel/team_probe.hpp"
 #include "dilatancy/dynamics/damping_study.hpp"
 #include "dilatancy/dynamics/run.hpp"
 #include "dilatancy/dynamics/stability.hpp"
@@ -71,6 +73,10 @@ commands:
         Scaling cases, run when named: n16000_tiled n64000_tiled n256000_tiled
         n1000000_tiled (the N = 4000 case tiled along x; with their peak memory).
         --grain-steps: time G/N steps per case instead of each case's default
+  bench --team [--grains G] [--threads T] [--json]
+        what handing work between cores costs here: a cache line's round trip, an empty
+        team run of T threads (default 2), a kick-drift pass over G grains (default 4000)
+        on one thread and on the team (docs/performance.md, "Session 9")
   damping-study [--json] [--quick] [--out DIR] [--set ...]
         damping-dominated scenes (gamma' = 2e4, 1e5): ARKODE IMEX (damping implicit, GMRES)
         against the half-step Verlet sub-stepped, error against cost; writes
@@ -313,6 +319,17 @@ int bench(core::CommandLine& cl) {
       b.threads.push_back(count);
       start = comma + 1;
     }
+  }
+  if (cl.take_switch("--team")) {
+    const std::int64_t grains = integer("--grains", 4000);
+    cl.require_all_consumed({"--json", "--team", "--grains", "--threads", "--help"});
+    if (b.threads.size() > 1)
+      throw core::ConfigError("bench --team --threads: expected one thread count, got " + std::to_string(b.threads.size()));
+    const std::int64_t threads = b.threads.empty() ? 2 : b.threads.front();
+    const parallel::TeamProbe probe =
+        parallel::probe_team(static_cast<std::size_t>(std::max<std::int64_t>(0, threads)), static_cast<std::size_t>(grains));
+    std::cout << (json ? parallel::team_probe_json(probe) : parallel::team_probe_text(probe)) << std::flush;
+    return core::kOk;
   }
   if (auto cache = cl.take_option("--cache")) b.cache = *cache;
   b.only = cl.take_all("--case");

@@ -22,6 +22,7 @@
 #include "dilatancy/dynamics/half_step_verlet.hpp"
 #include "dilatancy/dynamics/simulation.hpp"
 #include "dilatancy/neighbor/verlet_list.hpp"
+#include "dilatancy/parallel/team_probe.hpp"
 #include "dilatancy/parallel/thread_team.hpp"
 #include "layer_fixture.hpp"
 
@@ -141,6 +142,22 @@ void expect_thread_count_independent(const Law& law, double drag) {
     EXPECT_TRUE(same_bits(one.pairs, many.pairs)) << threads << " threads: neighbour list differs";
     EXPECT_EQ(one.rebuilds, many.rebuilds);
   }
+}
+
+// bench --team measures hand-offs between threads: one thread has none to measure, and a pass
+// needs a grain a member. (What it measures is machine-dependent; only its refusals are tested.)
+TEST(TeamProbe, RefusesOneThreadAndFewerGrainsThanThreads) {
+  const auto refusal = [](std::size_t threads, std::size_t grains) {
+    try {
+      (void)dilatancy::parallel::probe_team(threads, grains);
+    } catch (const dilatancy::core::ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(refusal(1, 4000), "bench --team: 1 threads: expected 2 to 64");
+  EXPECT_EQ(refusal(65, 4000), "bench --team: 65 threads: expected 2 to 64");
+  EXPECT_EQ(refusal(3, 2), "bench --team: a pass over 2 grains: expected 3 to 100000000");
 }
 
 TEST(Threads, ShearedDenseSceneIsBitwiseTheSameOnOneTwoAndThreeThreads) {

@@ -1,0 +1,161 @@
+#include "dilatancy/parallel/team_probe.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <new>
+#include <thread>
+#include <vector>
+
+#include "dilatancy/core/build_info.hpp"
+#include "dilatancy/core/error.hpp"
+#include "dilatancy/core/json_writer.hpp"
+#include "dilatancy/parallel/thread_team.hpp"
+
+namespace dilatancy::parallel {
+
+namespace {
+
+using clock = std::chrono::steady_clock;
+constexpr int kRounds = 5;
+
+double median(std::vector<double> values) {
+  std::sort(values.begin(), values.end());
+  return values[values.size() / 2];
+}
+
+/// Mean time of one call of f over `repeats` calls [µs], after a tenth as many untimed.
+template <class F>
+double microseconds_per_call(F&& f, int repeats) {
+  for (int r = 0; r < repeats / 10; ++r) f();
+  const auto start = clock::now();
+  for (int r = 0; r < repeats; ++r) f();
+  return std::chrono::duration<double, std::micro>(clock::now() - start).count() / repeats;
+}
+
+/// One write answered by the other thread, `trips` times [ns a round trip].
+double line_round_trip_ns(int trips) {
+  struct alignas(64) Line {
+    std::atomic<int> value{0};
+  };
+  Line ping, pong;
+  std::thread answer([&] {
+    for (int i = 1; i <= trips; ++i) {
+      while (ping.value.load(std::memory_order_acquire) != i) {
+      }
+      pong.value.store(i, std::memory_order_release);
+    }
+  });
+  const auto start = clock::now();
+  for (int i = 1; i <= trips; ++i) {
+    ping.value.store(i, std::memory_order_release);
+    while (pong.value.load(std::memory_order_acquire) != i) {
+    }
+  }
+  const double ns = std::chrono::duration<double, std::nano>(clock::now() - start).count() / trips;
+  answer.join();
+  return ns;
+}
+
+/// A member's grains: x and y of q, v, a, each array on pages of its own.
+class MemberArrays {
+ public:
+  explicit MemberArrays(std::size_t grains) : grains_(grains) {
+    const std::size_t bytes = ((grains * sizeof(double) + 4095) / 4096) * 4096;
+    for (auto& array : arrays_) {
+      array.reset(static_cast<double*>(::operator new(bytes, std::align_val_t{4096})));
+      for (std::size_t i = 0; i < grains; ++i) array.get()[i] = 1e-3 * static_cast<double>(i % 13);
+    }
+  }
+  /// v += ½ a dt, then q += v dt, over x and y.
+  void kick_drift(double dt) {
+    for (int axis = 0; axis < 2; ++axis) step(q(axis), v(axis), a(axis), dt);
+  }
+
+ private:
+  struct AlignedDelete {
+    void operator()(double* p) const noexcept { ::operator delete(p, std::align_val_t{4096}); }
+  };
+  static void step(double* __restrict q, double* __restrict v, const double* __restrict a, std::size_t n,
+                   double dt) noexcept {
+    for (std::size_t i = 0; i < n; ++i) {
+      v[i] = v[i] + 0.5 * dt * a[i];
+      q[i] = q[i] + dt * v[i];
+    }
+  }
+  void step(double* q, double* v, const double* a, double dt) const noexcept { step(q, v, a, grains_, dt); }
+  double* q(int axis) const noexcept { return arrays_[axis].get(); }
+  double* v(int axis) const noexcept { return arrays_[2 + axis].get(); }
+  double* a(int axis) const noexcept { return arrays_[4 + axis].get(); }
+
+  std::size_t grains_;
+  std::unique_ptr<double, AlignedDelete> arrays_[6];
+};
+
+}  // namespace
+
+TeamProbe probe_team(std::size_t threads, std::size_t grains) {
+  if (threads < 2 || threads > ThreadTeam::kMaxSize)
+    throw core::ConfigError("bench --team: " + std::to_string(threads) + " threads: expected 2 to " +
+                            std::to_string(ThreadTeam::kMaxSize));
+  if (grains < threads || grains > 100'000'000)
+    throw core::ConfigError("bench --team: a pass over " + std::to_string(grains) + " grains: expected " +
+                            std::to_string(threads) + " to 100000000");
+  TeamProbe p;
+  p.threads = threads;
+  p.grains = grains;
+  // About 0.1 s a round for each figure, whatever the size.
+  const int passes = static_cast<int>(std::clamp<std::size_t>(200'000'000 / (8 * grains + 1), 50, 200'000));
+  std::vector<double> trip, empty, one, team_pass;
+  {
+    for (int r = 0; r < kRounds; ++r) trip.push_back(line_round_trip_ns(200'000));
+  }
+  ThreadTeam team(threads);
+  std::vector<MemberArrays> members;
+  members.reserve(threads);
+  for (std::size_t t = 0; t < threads; ++t) members.emplace_back(block_of(grains, threads, t + 1).first - block_of(grains, threads, t).first);
+  constexpr double dt = 1e-4;
+  for (int r = 0; r < kRounds; ++r) {
+    empty.push_back(microseconds_per_call([&] { team.run(threads, [](std::size_t) noexcept {}); }, 200'000));
+    one.push_back(microseconds_per_call([&] {
+      for (auto& m : members) m.kick_drift(dt);
+    }, passes));
+    team_pass.push_back(microseconds_per_call([&] { team.run(threads, [&](std::size_t c) noexcept { members[c].kick_drift(dt); }); }, passes));
+  }
+  p.line_round_trip_ns = median(trip);
+  p.empty_run_us = median(empty);
+  p.pass_one_thread_us = median(one);
+  p.pass_team_us = median(team_pass);
+  return p;
+}
+
+std::string team_probe_text(const TeamProbe& p) {
+  // label, padded to one column, then the figure
+  const auto line = [](const std::string& label, const char* format, double value) {
+    char number[64];
+    std::snprintf(number, sizeof number, format, value);
+    return label + std::string(label.size() < 48 ? 48 - label.size() : 1, ' ') + number;
+  };
+  char speedup[32];
+  std::snprintf(speedup, sizeof speedup, "  (%.2fx)", p.pass_one_thread_us / p.pass_team_us);
+  return "# dilatancy-sim " + std::string(core::build_info::version) +
+         " bench --team: hand-offs between cores (medians of " + std::to_string(kRounds) + " rounds)\n" +
+         line("cache line round trip between two threads", "%8.0f ns", p.line_round_trip_ns) + "\n" +
+         line("team run of " + std::to_string(p.threads) + " threads with nothing to do", "%8.2f us", p.empty_run_us) + "\n" +
+         line("kick-drift pass over " + std::to_string(p.grains) + " grains, 1 thread", "%8.2f us", p.pass_one_thread_us) +
+         "\n" + line("the same on the team, a block a member", "%8.2f us", p.pass_team_us) + speedup + "\n";
+}
+
+std::string team_probe_json(const TeamProbe& p) {
+  core::JsonWriter j;
+  j.begin_object().field("version", std::string(core::build_info::version)).field("threads", p.threads);
+  j.field("grains", p.grains).field("line_round_trip_ns", p.line_round_trip_ns).field("empty_run_us", p.empty_run_us);
+  j.field("pass_one_thread_us", p.pass_one_thread_us).field("pass_team_us", p.pass_team_us);
+  j.field("pass_speedup", p.pass_one_thread_us / p.pass_team_us).end_object();
+  return j.str();
+}
+
+}  // namespace dilatancy::parallel
