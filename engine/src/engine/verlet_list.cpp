@@ -170,8 +170,9 @@ bool VerletList::is_stale(const state::Coords& q, double piston_x_offset, double
 }
 
 bool VerletList::is_stale_for_next_step(const state::Coords& q, const state::Coords& v, double dt,
-                                        double piston_x_next, double piston_y_next) const noexcept {
-  return stale_at(q, &v, dt, piston_x_next, piston_y_next, kLookaheadMargin * skin_);
+                                        double piston_x_next, double piston_y_next,
+                                        const PlainLookahead* ahead) const noexcept {
+  return stale_at(q, &v, dt, piston_x_next, piston_y_next, kLookaheadMargin * skin_, ahead);
 }
 
 namespace {
@@ -212,10 +213,57 @@ bool moved_far_plain(const double* x, const double* y, const double* x0, const d
   return moved_far;
 }
 
+/// moved_far_plain's displacements of grains [0, n), with v, as the largest d² and whether any
+/// is NaN: the same IEEE operations in the same order, so d² > limit² for some grain exactly
+/// when moved_far_plain answers true for that limit (NaN aside, which is flagged).
+VerletList::PlainLookahead lookahead_plain(const double* x, const double* y, const double* x0, const double* y0,
+                                           const double* vx, const double* vy, double dt, std::size_t n) noexcept {
+  VerletList::PlainLookahead out;
+  std::size_t i = 0;
+#if defined(__SSE2__)
+  const __m128d step = _mm_set1_pd(dt);
+  __m128d largest = _mm_setzero_pd(), unordered = _mm_setzero_pd();
+  for (; i + 2 <= n; i += 2) {
+    const __m128d px = _mm_add_pd(_mm_loadu_pd(x + i), _mm_mul_pd(_mm_loadu_pd(vx + i), step));
+    const __m128d py = _mm_add_pd(_mm_loadu_pd(y + i), _mm_mul_pd(_mm_loadu_pd(vy + i), step));
+    const __m128d d_x = _mm_sub_pd(px, _mm_loadu_pd(x0 + i));
+    const __m128d d_y = _mm_sub_pd(py, _mm_loadu_pd(y0 + i));
+    const __m128d d2 = _mm_add_pd(_mm_mul_pd(d_x, d_x), _mm_mul_pd(d_y, d_y));
+    unordered = _mm_or_pd(unordered, _mm_cmpunord_pd(d2, d2));
+    // maxpd returns its second operand when either is NaN: a NaN may drop the largest so far,
+    // but then the NaN flag answers for it.
+    largest = _mm_max_pd(largest, d2);
+  }
+  double lanes[2];
+  _mm_storeu_pd(lanes, largest);
+  out.max_d2 = lanes[1] > lanes[0] ? lanes[1] : lanes[0];
+  out.nan = _mm_movemask_pd(unordered) != 0;
+#endif
+  for (; i < n; ++i) {
+    const double d_x = x[i] + vx[i] * dt - x0[i];
+    const double d_y = y[i] + vy[i] * dt - y0[i];
+    const double d2 = d_x * d_x + d_y * d_y;
+    if (d2 != d2) out.nan = true;
+    else if (d2 > out.max_d2) out.max_d2 = d2;
+  }
+  return out;
+}
+
 }  // namespace
 
+VerletList::PlainLookahead VerletList::plain_lookahead(const state::Coords& q, const state::Coords& v, double dt,
+                                                       std::size_t begin, std::size_t end) const noexcept {
+  const std::size_t n = grain_count_built_;
+  if (q.size() != q_built_.size() || v.size() < 2 * n) return {0.0, true};  // stale_at answers first
+  end = std::min(end, n);
+  if (begin >= end) return {};
+  return lookahead_plain(q.data() + begin, q.data() + n + begin, q_built_.data() + begin,
+                         q_built_.data() + n + begin, v.data() + begin, v.data() + n + begin, dt, end - begin);
+}
+
 bool VerletList::stale_at(const state::Coords& q, const state::Coords* v, double dt,
-                          double piston_x_offset, double piston_y, double margin) const noexcept {
+                          double piston_x_offset, double piston_y, double margin,
+                          const PlainLookahead* ahead) const noexcept {
   if (rebuilds_ == 0 || q.size() != q_built_.size()) return true;
   const double piston_moved =
       std::hypot(box_.dx(piston_x_offset, piston_x_built_), piston_y - piston_y_built_);  // [σ1]
@@ -268,7 +316,12 @@ bool VerletList::stale_at(const state::Coords& q, const state::Coords* v, double
     });
     return std::any_of(far, far + chunks, [](bool f) { return f; });
   };
-  if (limit < 0.5 * Lx && !any_moved_far_plain()) return false;
+  // Made ahead (Simulation on a team, in the closing kick of the step before): d² > limit²
+  // for some grain exactly when the first pass would answer true.
+  const auto far_plain = [&]() {
+    return ahead != nullptr ? ahead->nan || ahead->max_d2 > limit2 : any_moved_far_plain();
+  };
+  if (limit < 0.5 * Lx && !far_plain()) return false;
   return moved_far_exact();
 }
 

@@ -241,9 +241,48 @@ TEST(Threads, StalenessCheckCutIntoBlocksAnswersAsOnOneThread) {
           EXPECT_EQ(expected, !(moved <= 0.49 * skin)) << "grain " << k << ", moved " << moved;
           EXPECT_EQ(on_team.is_stale_for_next_step(q, still, 1e-4, X, Y), expected)
               << threads << " threads, grain " << k << ", moved " << moved;
+          // The first pass made ahead (Simulation on a team, in the closing kick) over any cut
+          // of the grains, merged: the same answer. Likewise with the grain moving by v dt.
+          Coords v(sc.q.size(), 0.0);
+          v[component] = moved / 1e-4;
+          const bool expected_v = alone.is_stale_for_next_step(sc.q, v, 1e-4, X, Y);
+          for (const std::size_t cut : {std::size_t{0}, std::size_t{1}, k, k + 1, n / 3 + 1}) {
+            auto ahead = alone.plain_lookahead(q, still, 1e-4, 0, cut);
+            ahead.merge(alone.plain_lookahead(q, still, 1e-4, cut, n));
+            EXPECT_EQ(alone.is_stale_for_next_step(q, still, 1e-4, X, Y, &ahead), expected)
+                << "made ahead, cut at " << cut << ", grain " << k << ", moved " << moved;
+            auto ahead_v = alone.plain_lookahead(sc.q, v, 1e-4, 0, cut);
+            ahead_v.merge(alone.plain_lookahead(sc.q, v, 1e-4, cut, n));
+            EXPECT_EQ(alone.is_stale_for_next_step(sc.q, v, 1e-4, X, Y, &ahead_v), expected_v)
+                << "made ahead with v, cut at " << cut << ", grain " << k << ", moved " << moved;
+          }
         }
       }
     }
+  }
+}
+
+TEST(Threads, AGrainMovedBetweenStepsIsSeenByTheNextCheck) {
+  // On a team the next step's check is made ahead, in the closing kick; a grain moved through
+  // positions() after the step must still make the list rebuild, as on one thread.
+  const Scene sc = compressed_sheared_layer(5, 16, 12, {.v_max = 2.0});
+  const dilatancy::contact::Hooke law{2e5, 10.0};
+  const auto moved_run = [&](std::size_t threads) {
+    Simulation<dilatancy::contact::Hooke, HalfStep> sim(sc.geometry, law, 1e-4, 0.1, sc.q, sc.v);
+    sim.set_threads(threads);
+    for (int k = 0; k < 60; ++k) sim.step();
+    const auto rebuilds = sim.neighbors().rebuild_count();
+    sim.positions()[7] += 0.08;  // past skin/2 (0.05): the lists no longer hold
+    sim.step();
+    EXPECT_EQ(sim.neighbors().rebuild_count(), rebuilds + 1) << threads << " threads";
+    for (int k = 0; k < 40; ++k) sim.step();
+    return std::make_pair(sim.positions(), sim.velocities());
+  };
+  const auto one = moved_run(1);
+  for (const std::size_t threads : {2u, 3u}) {
+    const auto many = moved_run(threads);
+    EXPECT_TRUE(same_bits(one.first, many.first)) << threads << " threads: positions differ";
+    EXPECT_TRUE(same_bits(one.second, many.second)) << threads << " threads: velocities differ";
   }
 }
 

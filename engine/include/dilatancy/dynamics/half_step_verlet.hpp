@@ -23,7 +23,9 @@
 /// them, else equal blocks) over the grain blocks of the engine's layout
 /// [x | y | rest]: chunk c updates its block of x, its block of y, and the last chunk the rest
 /// (the piston's entries). Each element gets the same operations as in the odeint algebra's
-/// loop, so the bits do not depend on the team (threads_test.cpp).
+/// loop, so the bits do not depend on the team (threads_test.cpp). set_after_kick adds work to
+/// each chunk of the closing kick, on the grains it has just updated (Simulation: the next
+/// step's staleness check).
 #include <cstddef>
 #include <cstdint>
 #include <type_traits>
@@ -110,9 +112,9 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
     const Sum2 kick(one, one_half * dt);
     typename odeint::unwrap_reference<System>::type& sys = system;
     if (on_team(vout)) {
-      for_each_on_team(kick_drift, vout, vin, ain, qout, qin);
+      for_each_on_team(nullptr, kick_drift, vout, vin, ain, qout, qin);
       sys(qout, std::as_const(vout), aout, t + dt);
-      for_each_on_team(kick, vout, vout, aout);
+      for_each_on_team(after_kick_, kick, vout, vout, aout);
       return;
     }
     // v_half, then q(t + dt), in one pass over the elements.
@@ -130,6 +132,16 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
     team_ = team;
     block_ = block;
     grain_cut_ = grain_cut;
+  }
+
+  /// Work for each team chunk right after its closing kick, given the chunk and its grains
+  /// [begin, end): it runs where those grains' new q and v were just written (Simulation: the
+  /// next step's staleness check, VerletList::plain_lookahead). Only on the team path.
+  using AfterKick = void (*)(void* context, std::size_t chunk, std::size_t begin, std::size_t end);
+  /// `after` with `context` from now on (nullptr: none); the context must outlive the steps.
+  void set_after_kick(AfterKick after, void* context) noexcept {
+    after_kick_ = after;
+    after_kick_context_ = context;
   }
 
   /// v_half = v + ½ a dt and then q + v_half dt for one element: the step's first two
@@ -213,16 +225,19 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
     return team_ != nullptr && team_->size() > 1 && 2 * block_ <= x.size();
   }
 
-  /// op(x_0[i], x_1[i], …) for every element i, in the team's chunks.
+  /// op(x_0[i], x_1[i], …) for every element i, in the team's chunks; then after(chunk, its
+  /// grains) in each chunk, when given.
   template <class Op, class First, class... Rest>
-  void for_each_on_team(const Op& op, First& first, Rest&... rest) const {
+  void for_each_on_team(AfterKick after, const Op& op, First& first, Rest&... rest) const {
     const std::size_t size = first.size(), block = block_, chunks = team_->size();
+    void* const context = after_kick_context_;
     team_->run(chunks, [&](std::size_t c) {
       const auto [begin, end] = parallel::grains_of(grain_cut_, block, chunks, c);
       for (std::size_t i = begin; i < end; ++i) op(first[i], rest[i]...);
       for (std::size_t i = block + begin; i < block + end; ++i) op(first[i], rest[i]...);
       if (c + 1 == chunks)
         for (std::size_t i = 2 * block; i < size; ++i) op(first[i], rest[i]...);
+      if (after != nullptr) after(context, c, begin, end);
     });
   }
 
@@ -236,6 +251,8 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
   parallel::ThreadTeam* team_ = nullptr;  // not owned; nullptr: one thread
   std::size_t block_ = 0;                 // the grain count of the state's layout
   const std::vector<std::uint32_t>* grain_cut_ = nullptr;  // not owned: the chunks' grains
+  AfterKick after_kick_ = nullptr;
+  void* after_kick_context_ = nullptr;  // not owned
   bool first_call_ = true;
   wrapped_acceleration_type a_;
 };

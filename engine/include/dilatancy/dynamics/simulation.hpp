@@ -12,6 +12,17 @@
 /// cache lines. The piston, the CVODE sub-steps, the energy account and
 /// odeint's velocity_verlet stay on the calling thread. Each part keeps the order of its sums,
 /// so a run is the same bit for bit with any T (docs/performance.md, "Two threads").
+/// On a team with HalfStepVerlet, the staleness check's pass over the grains is made ahead:
+/// each chunk of the closing kick computes, for the grains it has just kicked, their largest
+/// look-ahead displacement (VerletList::plain_lookahead), and the next step's check merges
+/// those instead of making a team run of its own (a hand-off between the cores costs about
+/// as much as the pass, docs/performance.md, "Session 9"). The merge gives the pass's answer
+/// exactly, for any cut. It is used only by the step right after, and only if nothing was
+/// changed in between: positions() and velocities() (non-const), restore_order,
+/// rebuild_neighbors_at and set_threads drop it (it depends on the grains' q and v and the
+/// lists alone, not on the forces or the box). A reference taken from positions() or
+/// velocities() is therefore good until the next step() (a sort renumbers the grains then
+/// too): write through a fresh one.
 ///
 /// Spatial order (integrator.sort_every = K, set_sort_every): at the first list rebuild and
 /// then at every K-th, the grains are renumbered in the order the cell list walks its cells
@@ -36,6 +47,7 @@
 /// neighbour check, the rebuild, and each force evaluation (a wrapper around the system handed
 /// to the stepper), so the bench can split a step into forces / neighbours / integration.
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
@@ -131,7 +143,7 @@ class Simulation {
     const double Y = piston ? q_[geometry_.piston_y_index()] : 0.0;
     const double X_next = piston ? X + v_[geometry_.piston_x_index()] * dt_ : 0.0;
     const double Y_next = piston ? Y + v_[geometry_.piston_y_index()] * dt_ : 0.0;
-    if (neighbors_.is_stale_for_next_step(q_, v_, dt_, X_next, Y_next)) {
+    if (neighbors_.is_stale_for_next_step(q_, v_, dt_, X_next, Y_next, take_lookahead())) {
       [[maybe_unused]] const auto t_stale = stamp();
       rebuild_neighbors();
       if constexpr (Timing::enabled) {
@@ -158,6 +170,7 @@ class Simulation {
       v_[geometry_.piston_y_index()] = (piston_next->y - Y) / dt_;
     }
     [[maybe_unused]] const auto t_step = stamp();
+    ++kick_token_;  // the closing kick's chunks stamp their look-ahead with it
     if constexpr (Timing::enabled) {
       stepper_.do_step(TimedSystem<GranularSystem<Law>>{&system_, &timing_},
                        std::make_pair(std::ref(q_), std::ref(v_)), t_, dt_);
@@ -165,6 +178,7 @@ class Simulation {
       stepper_.do_step(std::ref(system_), std::make_pair(std::ref(q_), std::ref(v_)), t_, dt_);
     }
     [[maybe_unused]] const auto t_stepped = stamp();
+    lookahead_ready_ = true;  // the grains' q and v are the ones the chunks looked at
     if (piston_next) {
       q_[geometry_.piston_y_index()] = piston_next->y;
       v_[geometry_.piston_y_index()] = piston_next->y_dot;
@@ -207,6 +221,7 @@ class Simulation {
   /// Rebuilds the lists exactly as they were built at `positions` (a checkpoint's), so that a
   /// resumed run sums its forces in the same order as the uninterrupted one.
   void rebuild_neighbors_at(const state::Coords& positions, double piston_x, double piston_y) {
+    lookahead_ready_ = false;
     neighbors_.rebuild(positions, geometry_.grains, geometry_.box, geometry_.bottom,
                        geometry_.top, piston_x, piston_y);
   }
@@ -252,6 +267,7 @@ class Simulation {
   /// rebuilds left before the next sort. Permutes the grains' constants (and q, v, which the
   /// caller then overwrites with the checkpoint's); call before restore_acceleration().
   void restore_order(const std::vector<std::uint32_t>& ids, std::int64_t rebuilds_until_sort) {
+    lookahead_ready_ = false;
     const std::size_t n = geometry_.grain_count();
     if (!original_id_.empty())
       throw core::ConfigError("restore_order: the grains were already renumbered");
@@ -319,6 +335,11 @@ class Simulation {
     neighbors_.set_team(team.get(), cut);
     if constexpr (requires { stepper_.set_team(team.get(), std::size_t{0}, cut); })
       stepper_.set_team(team.get(), geometry_.grain_count(), cut);
+    // On a team, the next step's staleness check makes its pass over the grains in the
+    // closing kick's chunks (lookahead_after_kick); one thread has no hand-off to save.
+    if constexpr (requires { stepper_.set_after_kick(nullptr, nullptr); })
+      stepper_.set_after_kick(team ? &Simulation::lookahead_after_kick : nullptr, this);
+    lookahead_ready_ = false;
     team_ = std::move(team);  // the old team ends here, after nobody refers to it
   }
   [[nodiscard]] std::size_t threads() const noexcept { return team_ ? team_->size() : 1; }
@@ -333,8 +354,16 @@ class Simulation {
   [[nodiscard]] GranularSystem<Law>& system() noexcept { return system_; }
   [[nodiscard]] const GranularSystem<Law>& system() const noexcept { return system_; }
   [[nodiscard]] const neighbor::VerletList& neighbors() const noexcept { return neighbors_; }
-  [[nodiscard]] state::Coords& positions() noexcept { return q_; }
-  [[nodiscard]] state::Coords& velocities() noexcept { return v_; }
+  // The grains' q and v are what the last step's look-ahead looked at (a function of them and
+  // of the lists alone): their non-const accessors drop it, and the next check makes its own pass.
+  [[nodiscard]] state::Coords& positions() noexcept {
+    lookahead_ready_ = false;
+    return q_;
+  }
+  [[nodiscard]] state::Coords& velocities() noexcept {
+    lookahead_ready_ = false;
+    return v_;
+  }
   [[nodiscard]] const state::Coords& positions() const noexcept { return q_; }
   [[nodiscard]] const state::Coords& velocities() const noexcept { return v_; }
   [[nodiscard]] double time() const noexcept { return t_; }
@@ -431,6 +460,27 @@ class Simulation {
     }
   }
 
+  /// HalfStepVerlet::AfterKick: chunk c's part of the next step's staleness check, over the
+  /// grains whose q and v it has just written (their lines are in its core's cache).
+  static void lookahead_after_kick(void* context, std::size_t chunk, std::size_t begin, std::size_t end) noexcept {
+    auto& self = *static_cast<Simulation*>(context);
+    self.lookahead_[chunk] = {self.kick_token_, self.neighbors_.plain_lookahead(self.q_, self.v_, self.dt_, begin, end)};
+  }
+
+  /// The merged look-ahead of the last step's closing kick, if every chunk of this team made
+  /// its part in that kick and nothing has changed the state since (then nullptr); once.
+  const neighbor::VerletList::PlainLookahead* take_lookahead() noexcept {
+    const bool ready = lookahead_ready_;
+    lookahead_ready_ = false;
+    if (!ready || !team_) return nullptr;
+    merged_lookahead_ = {};
+    for (std::size_t c = 0; c < team_->size(); ++c) {
+      if (lookahead_[c].token != kick_token_) return nullptr;  // that kick took another path
+      merged_lookahead_.merge(lookahead_[c].part);
+    }
+    return &merged_lookahead_;
+  }
+
   /// A clock reading when timed; nothing (an int the optimiser drops) otherwise.
   static auto stamp() noexcept {
     if constexpr (Timing::enabled)
@@ -439,7 +489,17 @@ class Simulation {
       return 0;
   }
 
+  /// One chunk's look-ahead, on a line of its own (each chunk's thread writes its slot).
+  struct alignas(64) LookaheadSlot {
+    std::uint64_t token = 0;  // the kick_token_ of the kick that made it
+    neighbor::VerletList::PlainLookahead part;
+  };
+
   std::unique_ptr<parallel::ThreadTeam> team_;  // nullptr: one thread
+  std::array<LookaheadSlot, parallel::ThreadTeam::kMaxSize> lookahead_{};
+  neighbor::VerletList::PlainLookahead merged_lookahead_;
+  std::uint64_t kick_token_ = 0;  // one more per step
+  bool lookahead_ready_ = false;  // lookahead_ describes q_, v_ as they are
   SceneGeometry geometry_;
   neighbor::VerletList neighbors_;
   GranularSystem<Law> system_;

@@ -56,10 +56,28 @@ class VerletList {
   /// order (the piston's next X, Y given by the caller). The second-order part ½ a dt² is
   /// covered by shrinking the bounds by kLookaheadMargin·skin (1% of a 0.3 skin is 3e-3 σ1,
   /// against ½ a dt² ≈ 1e-5 σ1 for a = 2e3 at dt = 1e-4).
+  /// The check's first pass over some grains, made ahead of it (plain_lookahead).
+  struct PlainLookahead {
+    double max_d2 = 0.0;  // the largest |q + v dt − q_built|², x without the minimum image [σ1²]
+    bool nan = false;     // some grain's was NaN
+    void merge(const PlainLookahead& o) noexcept {
+      max_d2 = o.max_d2 > max_d2 ? o.max_d2 : max_d2;
+      nan = nan || o.nan;
+    }
+  };
+  /// `ahead`, when given, is the merge of plain_lookahead over every grain at this q and v:
+  /// then the check does not pass over the grains again unless some grain reads as far.
   [[nodiscard]] bool is_stale_for_next_step(const state::Coords& q, const state::Coords& v,
                                             double dt, double piston_x_next,
-                                            double piston_y_next) const noexcept;
+                                            double piston_y_next,
+                                            const PlainLookahead* ahead = nullptr) const noexcept;
   static constexpr double kLookaheadMargin = 0.01;
+  /// is_stale_for_next_step's first pass for grains [begin, end) (clamped to the grains of the
+  /// build), as a largest displacement² and a NaN flag: so a thread can make it for its own
+  /// grains where it has just written their q and v, and the merge of any cut of the grains
+  /// gives the answer of one pass over all (a max and an OR do not depend on the order).
+  [[nodiscard]] PlainLookahead plain_lookahead(const state::Coords& q, const state::Coords& v, double dt,
+                                               std::size_t begin, std::size_t end) const noexcept;
 
   [[nodiscard]] const NeighborPairs& pairs() const noexcept { return pairs_; }
   [[nodiscard]] const PairIndices& grain_pairs() const noexcept { return pairs_.grains; }
@@ -99,7 +117,8 @@ class VerletList {
                           double x_offset, double y_row, double max_grain_radius, PairIndices& out);
 
   [[nodiscard]] bool stale_at(const state::Coords& q, const state::Coords* v, double dt,
-                              double piston_x_offset, double piston_y, double margin) const noexcept;
+                              double piston_x_offset, double piston_y, double margin,
+                              const PlainLookahead* ahead = nullptr) const noexcept;
   double skin_;  // [σ1]
   parallel::ThreadTeam* team_ = nullptr;  // not owned
   const std::vector<std::uint32_t>* grain_cut_ = nullptr;  // not owned: the check's blocks
