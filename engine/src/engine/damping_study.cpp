@@ -349,6 +349,13 @@ DampingStudyResult run_damping_study(const DampingStudyOptions& options) {
   result.horizon = settings.horizon;
   result.warmup = settings.warmup;
 
+  // The scene itself must pass the stability check, as for `run`: its packing is prepared
+  // with the explicit integrator at the scene's own γ', and its k is every study scene's. A
+  // refused scene (contact.k = 2e50 needs 3.7e21 sub-steps) would otherwise prepare for ever
+  // at the most sub-steps.
+  const StabilityReport report = check_stability(scene);
+  enforce(report, false, /*force_offered=*/false);
+
   // The prepared packing at the scene's own γ' (default 10: stable at Δt, cheap), as bench.
   SceneRandom random(static_cast<std::uint64_t>(scene.run.seed));
   SceneGeometry geometry = build_geometry(scene, random);
@@ -362,7 +369,7 @@ DampingStudyResult run_damping_study(const DampingStudyOptions& options) {
     log_line(options, "preparing the packing (N = " + std::to_string(n) + ", once; kept in " + file.string() + ")");
     prepared = run_preparation<Hooke, HalfStep>(
         scene, geometry, prepare_law, insert_grains(geometry, scene.prepare.insert_area_fraction, random), {},
-        check_stability(scene).decision);
+        report.decision);
     save_prepared(file, key, *prepared, geometry);
   }
   result.prepared_file = file.string();

@@ -308,7 +308,7 @@ StabilityReport check_stability(const scene::SceneConfig& s, std::optional<doubl
   return r;
 }
 
-void enforce(const StabilityReport& report, bool force) {
+void enforce(const StabilityReport& report, bool force, bool force_offered) {
   if (!report.refused() || force) return;
   // One line: the first refusal of each parameter (the pair classes often repeat one cause).
   std::string text;
@@ -319,8 +319,8 @@ void enforce(const StabilityReport& report, bool force) {
     named.push_back(f.parameter);
     text.append(text.empty() ? "" : "; ").append(f.parameter).append(": ").append(f.message);
   }
-  throw core::ConfigError("the stability check refuses this scene: " + text +
-                          " (dilatancy-sim check shows every figure; --force runs it anyway)");
+  throw core::ConfigError("the stability check refuses this scene: " + text + " (dilatancy-sim check shows every figure" +
+                          (force_offered ? "; --force runs it anyway)" : ")"));
 }
 
 std::string stability_text(const StabilityReport& r) {

@@ -172,9 +172,10 @@ struct StabilityReport {
 /// of the largest (6 for equal disks).
 [[nodiscard]] int kissing_number(double d_small, double d_large) noexcept;
 
-/// Throws core::ConfigError with every refusal, one per line, and how to override it, unless
-/// `force` (then the refusals stay in the report as warnings of what was forced).
-void enforce(const StabilityReport& report, bool force);
+/// Throws core::ConfigError with every refusal, one per line, and how to override it (when the
+/// command offers --force: `force_offered`), unless `force` (then the refusals stay in the
+/// report as warnings of what was forced).
+void enforce(const StabilityReport& report, bool force, bool force_offered = true);
 
 /// Text: one table of pair classes, the piston, the decisions, the findings.
 [[nodiscard]] std::string stability_text(const StabilityReport& report);
