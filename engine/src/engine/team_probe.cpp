@@ -4,7 +4,6 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
-#include <cstdlib>
 #include <memory>
 #include <new>
 #include <thread>
@@ -72,7 +71,7 @@ class MemberArrays {
   }
   /// v += ½ a dt, then q += v dt, over x and y.
   void kick_drift(double dt) {
-    for (int axis = 0; axis < 2; ++axis) step(q(axis), v(axis), a(axis), dt);
+    for (int axis = 0; axis < 2; ++axis) step(q(axis), v(axis), a(axis), grains_, dt);
   }
 
  private:
@@ -86,7 +85,6 @@ class MemberArrays {
       q[i] = q[i] + dt * v[i];
     }
   }
-  void step(double* q, double* v, const double* a, double dt) const noexcept { step(q, v, a, grains_, dt); }
   double* q(int axis) const noexcept { return arrays_[axis].get(); }
   double* v(int axis) const noexcept { return arrays_[2 + axis].get(); }
   double* a(int axis) const noexcept { return arrays_[4 + axis].get(); }
@@ -110,9 +108,7 @@ TeamProbe probe_team(std::size_t threads, std::size_t grains) {
   // About 0.1 s a round for each figure, whatever the size.
   const int passes = static_cast<int>(std::clamp<std::size_t>(200'000'000 / (8 * grains + 1), 50, 200'000));
   std::vector<double> trip, empty, one, team_pass;
-  {
-    for (int r = 0; r < kRounds; ++r) trip.push_back(line_round_trip_ns(200'000));
-  }
+  for (int r = 0; r < kRounds; ++r) trip.push_back(line_round_trip_ns(200'000));
   ThreadTeam team(threads);
   std::vector<MemberArrays> members;
   members.reserve(threads);

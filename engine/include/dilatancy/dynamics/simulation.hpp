@@ -143,7 +143,8 @@ class Simulation {
     const double Y = piston ? q_[geometry_.piston_y_index()] : 0.0;
     const double X_next = piston ? X + v_[geometry_.piston_x_index()] * dt_ : 0.0;
     const double Y_next = piston ? Y + v_[geometry_.piston_y_index()] * dt_ : 0.0;
-    if (neighbors_.is_stale_for_next_step(q_, v_, dt_, X_next, Y_next, take_lookahead())) {
+    const std::optional<neighbor::VerletList::PlainLookahead> ahead = take_lookahead();
+    if (neighbors_.is_stale_for_next_step(q_, v_, dt_, X_next, Y_next, ahead ? &*ahead : nullptr)) {
       [[maybe_unused]] const auto t_stale = stamp();
       rebuild_neighbors();
       if constexpr (Timing::enabled) {
@@ -468,17 +469,17 @@ class Simulation {
   }
 
   /// The merged look-ahead of the last step's closing kick, if every chunk of this team made
-  /// its part in that kick and nothing has changed the state since (then nullptr); once.
-  const neighbor::VerletList::PlainLookahead* take_lookahead() noexcept {
+  /// its part in that kick and nothing has changed the state since (otherwise none); once.
+  std::optional<neighbor::VerletList::PlainLookahead> take_lookahead() noexcept {
     const bool ready = lookahead_ready_;
     lookahead_ready_ = false;
-    if (!ready || !team_) return nullptr;
-    merged_lookahead_ = {};
+    if (!ready || !team_) return std::nullopt;
+    neighbor::VerletList::PlainLookahead merged;
     for (std::size_t c = 0; c < team_->size(); ++c) {
-      if (lookahead_[c].token != kick_token_) return nullptr;  // that kick took another path
-      merged_lookahead_.merge(lookahead_[c].part);
+      if (lookahead_[c].token != kick_token_) return std::nullopt;  // that kick took another path
+      merged.merge(lookahead_[c].part);
     }
-    return &merged_lookahead_;
+    return merged;
   }
 
   /// A clock reading when timed; nothing (an int the optimiser drops) otherwise.
@@ -497,7 +498,6 @@ class Simulation {
 
   std::unique_ptr<parallel::ThreadTeam> team_;  // nullptr: one thread
   std::array<LookaheadSlot, parallel::ThreadTeam::kMaxSize> lookahead_{};
-  neighbor::VerletList::PlainLookahead merged_lookahead_;
   std::uint64_t kick_token_ = 0;  // one more per step
   bool lookahead_ready_ = false;  // lookahead_ describes q_, v_ as they are
   SceneGeometry geometry_;
