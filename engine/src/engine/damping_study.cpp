@@ -62,6 +62,30 @@ constexpr double kStudiedGammas[] = {2e4, 1e5};
 /// n ≥ Δt γ z_max / (2 m) sub-steps are stable for any packing with at most z_max contacts
 /// per grain. z_max = 8 bounds a 2D bidisperse packing (measured ≤ 6 here) with a margin.
 constexpr double kWarmupCoordinationBound = 8.0;
+
+/// ceil(ratio) sub-steps of dt, refused past scene::kMaxSubsteps (or NaN) before it is made an
+/// integer: the cast of a larger ratio is undefined (the stability check refuses the scene
+/// itself the same way, stability.cpp; this covers the study's own γ' values).
+std::int64_t substep_count(double ratio, const std::string& what, const std::string& remedy) {
+  if (!(ratio <= static_cast<double>(scene::kMaxSubsteps)))
+    throw core::ConfigError("damping-study: " + what + " would need " + format_double(ratio) +
+                            " sub-steps of integrator.dt, more than the limit of " +
+                            std::to_string(scene::kMaxSubsteps) + ": lower " + remedy);
+  return static_cast<std::int64_t>(std::ceil(ratio));
+}
+
+struct StudySubsteps {
+  std::int64_t single_contact;  // ceil(dt / dt_crit) of one grain-grain contact
+  std::int64_t warmup;          // the warm-up's: stable for any packing (kWarmupCoordinationBound)
+};
+StudySubsteps study_substeps(double gamma, double k, double dt, double mass) {
+  const contact::PairClass gg{contact::effective_mass(mass, mass), k, gamma};
+  const std::string at = "gamma' = " + format_double(gamma);
+  return {substep_count(dt / gg.critical_time_step(), "one grain-grain contact at " + at,
+                        "integrator.dt or contact.k"),
+          substep_count(dt * gamma * kWarmupCoordinationBound / (2.0 * mass), "the warm-up at " + at,
+                        "integrator.dt")};
+}
 /// A sub-stepped run whose speeds pass this has diverged (the scene's speeds are ≲ U = 14).
 constexpr double kRunawaySpeed = 1e3;  // [σ1/τ]
 /// A run that ends with a grain this far from the reference has not integrated the scene, it
@@ -364,6 +388,8 @@ DampingStudyResult run_damping_study(const DampingStudyOptions& options) {
   const Hooke prepare_law{k, scene::resolved_gamma(scene)};
   const std::string key = preparation_key(scene);
   const auto file = preparation_file(scene.prepare.cache_dir, key);
+  // Refused now, not after the preparation: the sub-steps each studied γ' needs.
+  for (const double gamma : kStudiedGammas) (void)study_substeps(gamma, k, dt, geometry.grains.mass);
   std::optional<PreparedState> prepared = load_prepared(file, key, geometry);
   if (!prepared) {
     log_line(options, "preparing the packing (N = " + std::to_string(n) + ", once; kept in " + file.string() + ")");
@@ -386,13 +412,13 @@ DampingStudyResult run_damping_study(const DampingStudyOptions& options) {
     st.zeta_grain_wall = gw.damping_ratio();
     st.dt_crit_grain_grain = gg.critical_time_step();
     st.dt_crit_grain_wall = gw.critical_time_step();
-    st.substeps_single_contact = static_cast<std::int64_t>(std::ceil(dt / st.dt_crit_grain_grain));
+    const StudySubsteps substeps = study_substeps(gamma, k, dt, geometry.grains.mass);
+    st.substeps_single_contact = substeps.single_contact;
     const std::string tag = "gamma' = " + format_double(gamma);
 
     // Warm-up: shear at this γ' far inside the explicit limit, from the prepared packing.
     StartState start{geometry, q0, v0, Hooke{k, gamma}};
-    st.warmup_substeps = static_cast<std::int64_t>(
-        std::ceil(dt * gamma * kWarmupCoordinationBound / (2.0 * geometry.grains.mass)));
+    st.warmup_substeps = substeps.warmup;
     log_line(options, tag + ": warm-up " + format_double(settings.warmup) + " at dt/" + std::to_string(st.warmup_substeps));
     {
       const Outcome warm = run_substepped(start, dt, st.warmup_substeps, settings.warmup, skin, 1e9);
