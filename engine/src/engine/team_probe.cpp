@@ -13,6 +13,7 @@
 #include "dilatancy/core/error.hpp"
 #include "dilatancy/core/json_writer.hpp"
 #include "dilatancy/parallel/thread_team.hpp"
+#include "dilatancy/state/state.hpp"
 
 namespace dilatancy::parallel {
 
@@ -59,6 +60,15 @@ double line_round_trip_ns(int trips) {
   return ns;
 }
 
+/// v += ½ a dt, then q += v dt, for n elements of one axis.
+void kick_drift_block(double* __restrict q, double* __restrict v, const double* __restrict a, std::size_t n,
+                      double dt) noexcept {
+  for (std::size_t i = 0; i < n; ++i) {
+    v[i] = v[i] + 0.5 * dt * a[i];
+    q[i] = q[i] + dt * v[i];
+  }
+}
+
 /// A member's grains: x and y of q, v, a, each array on pages of its own.
 class MemberArrays {
  public:
@@ -71,26 +81,47 @@ class MemberArrays {
   }
   /// v += ½ a dt, then q += v dt, over x and y.
   void kick_drift(double dt) {
-    for (int axis = 0; axis < 2; ++axis) step(q(axis), v(axis), a(axis), grains_, dt);
+    for (int axis = 0; axis < 2; ++axis) kick_drift_block(q(axis), v(axis), a(axis), grains_, dt);
   }
 
  private:
   struct AlignedDelete {
     void operator()(double* p) const noexcept { ::operator delete(p, std::align_val_t{4096}); }
   };
-  static void step(double* __restrict q, double* __restrict v, const double* __restrict a, std::size_t n,
-                   double dt) noexcept {
-    for (std::size_t i = 0; i < n; ++i) {
-      v[i] = v[i] + 0.5 * dt * a[i];
-      q[i] = q[i] + dt * v[i];
-    }
-  }
   double* q(int axis) const noexcept { return arrays_[axis].get(); }
   double* v(int axis) const noexcept { return arrays_[2 + axis].get(); }
   double* a(int axis) const noexcept { return arrays_[4 + axis].get(); }
 
   std::size_t grains_;
   std::unique_ptr<double, AlignedDelete> arrays_[6];
+};
+
+/// All grains in the engine's layout: q, v and a each one state::Coords [x | y], member t's
+/// grains one block of x and the same block of y, cut at a multiple of 64 grains as the force
+/// evaluation cuts them (granular_system.hpp).
+class SharedArrays {
+ public:
+  SharedArrays(std::size_t grains, std::size_t members) : grains_(grains), cut_(members + 1, grains) {
+    for (state::Coords* x : {&q_, &v_, &a_}) {
+      x->resize(2 * grains);
+      for (std::size_t i = 0; i < x->size(); ++i) (*x)[i] = 1e-3 * static_cast<double>(i % 13);
+    }
+    for (std::size_t t = 0; t < members; ++t) cut_[t] = std::min(grains, (block_of(grains, members, t).first + 32) / 64 * 64);
+    cut_[0] = 0;
+  }
+  /// Member t's part of the pass.
+  void kick_drift(std::size_t t, double dt) noexcept {
+    const std::size_t begin = cut_[t], end = std::max(begin, cut_[t + 1]);
+    for (std::size_t axis = 0; axis < 2; ++axis) {
+      const std::size_t at = axis * grains_ + begin;
+      kick_drift_block(q_.data() + at, v_.data() + at, a_.data() + at, end - begin, dt);
+    }
+  }
+
+ private:
+  std::size_t grains_;
+  std::vector<std::size_t> cut_;
+  state::Coords q_, v_, a_;
 };
 
 }  // namespace
@@ -107,12 +138,13 @@ TeamProbe probe_team(std::size_t threads, std::size_t grains) {
   p.grains = grains;
   // About 0.1 s a round for each figure, whatever the size.
   const int passes = static_cast<int>(std::clamp<std::size_t>(200'000'000 / (8 * grains + 1), 50, 200'000));
-  std::vector<double> trip, empty, one, team_pass;
+  std::vector<double> trip, empty, one, team_pass, shared_pass;
   for (int r = 0; r < kRounds; ++r) trip.push_back(line_round_trip_ns(200'000));
   ThreadTeam team(threads);
   std::vector<MemberArrays> members;
   members.reserve(threads);
   for (std::size_t t = 0; t < threads; ++t) members.emplace_back(block_of(grains, threads, t + 1).first - block_of(grains, threads, t).first);
+  SharedArrays shared(grains, threads);
   constexpr double dt = 1e-4;
   for (int r = 0; r < kRounds; ++r) {
     empty.push_back(microseconds_per_call([&] { team.run(threads, [](std::size_t) noexcept {}); }, 200'000));
@@ -120,13 +152,27 @@ TeamProbe probe_team(std::size_t threads, std::size_t grains) {
       for (auto& m : members) m.kick_drift(dt);
     }, passes));
     team_pass.push_back(microseconds_per_call([&] { team.run(threads, [&](std::size_t c) noexcept { members[c].kick_drift(dt); }); }, passes));
+    shared_pass.push_back(microseconds_per_call([&] { team.run(threads, [&](std::size_t c) noexcept { shared.kick_drift(c, dt); }); }, passes));
   }
   p.line_round_trip_ns = median(trip);
+  p.line_round_trip_min_ns = *std::min_element(trip.begin(), trip.end());
+  p.line_round_trip_max_ns = *std::max_element(trip.begin(), trip.end());
   p.empty_run_us = median(empty);
   p.pass_one_thread_us = median(one);
   p.pass_team_us = median(team_pass);
+  p.pass_team_shared_us = median(shared_pass);
   return p;
 }
+
+namespace {
+/// The rounds' spread: a host may move the two vCPUs between cores that share a cache (a round
+/// trip of ≈ 70 ns here) and cores that do not (≈ 600 ns) while the probe runs.
+std::string round_trip_range(const TeamProbe& p) {
+  char text[64];
+  std::snprintf(text, sizeof text, "  (rounds %.0f to %.0f)", p.line_round_trip_min_ns, p.line_round_trip_max_ns);
+  return text;
+}
+}  // namespace
 
 std::string team_probe_text(const TeamProbe& p) {
   // label, padded to one column, then the figure
@@ -135,22 +181,30 @@ std::string team_probe_text(const TeamProbe& p) {
     std::snprintf(number, sizeof number, format, value);
     return label + std::string(label.size() < 48 ? 48 - label.size() : 1, ' ') + number;
   };
-  char speedup[32];
-  std::snprintf(speedup, sizeof speedup, "  (%.2fx)", p.pass_one_thread_us / p.pass_team_us);
+  const auto speedup = [&](double team_us) {
+    char text[32];
+    std::snprintf(text, sizeof text, "  (%.2fx)", p.pass_one_thread_us / team_us);
+    return std::string(text);
+  };
   return "# dilatancy-sim " + std::string(core::build_info::version) +
          " bench --team: hand-offs between cores (medians of " + std::to_string(kRounds) + " rounds)\n" +
-         line("cache line round trip between two threads", "%8.0f ns", p.line_round_trip_ns) + "\n" +
+         line("cache line round trip between two threads", "%8.0f ns", p.line_round_trip_ns) +
+         round_trip_range(p) + "\n" +
          line("team run of " + std::to_string(p.threads) + " threads with nothing to do", "%8.2f us", p.empty_run_us) + "\n" +
          line("kick-drift pass over " + std::to_string(p.grains) + " grains, 1 thread", "%8.2f us", p.pass_one_thread_us) +
-         "\n" + line("the same on the team, a block a member", "%8.2f us", p.pass_team_us) + speedup + "\n";
+         "\n" + line("the same on the team, a block a member", "%8.2f us", p.pass_team_us) + speedup(p.pass_team_us) +
+         "\n" + line("the same, in the engine's [x | y] arrays", "%8.2f us", p.pass_team_shared_us) +
+         speedup(p.pass_team_shared_us) + "\n";
 }
 
 std::string team_probe_json(const TeamProbe& p) {
   core::JsonWriter j;
   j.begin_object().field("version", std::string(core::build_info::version)).field("threads", p.threads);
-  j.field("grains", p.grains).field("line_round_trip_ns", p.line_round_trip_ns).field("empty_run_us", p.empty_run_us);
+  j.field("grains", p.grains).field("line_round_trip_ns", p.line_round_trip_ns)
+      .field("line_round_trip_min_ns", p.line_round_trip_min_ns).field("line_round_trip_max_ns", p.line_round_trip_max_ns).field("empty_run_us", p.empty_run_us);
   j.field("pass_one_thread_us", p.pass_one_thread_us).field("pass_team_us", p.pass_team_us);
-  j.field("pass_speedup", p.pass_one_thread_us / p.pass_team_us).end_object();
+  j.field("pass_speedup", p.pass_one_thread_us / p.pass_team_us).field("pass_team_shared_us", p.pass_team_shared_us);
+  j.field("pass_shared_speedup", p.pass_one_thread_us / p.pass_team_shared_us).end_object();
   return j.str();
 }
 
