@@ -177,45 +177,12 @@ bool VerletList::is_stale_for_next_step(const state::Coords& q, const state::Coo
 
 namespace {
 
-/// The staleness check's first pass (see stale_at): does any grain's plain displacement since
-/// the build, (x + v_x·dt − x0, y + v_y·dt − y0) or without the v terms when vx is null, reach
-/// d² > limit² (or NaN)? Two grains at a time with SSE2 (baseline x86-64): the same IEEE
-/// operations in the same order as the scalar loop (no FMA), so the same answer.
-bool moved_far_plain(const double* x, const double* y, const double* x0, const double* y0, const double* vx,
-                     const double* vy, double dt, std::size_t n, double limit2) noexcept {
-  std::size_t i = 0;
-  bool moved_far = false;
-#if defined(__SSE2__)
-  const __m128d limit = _mm_set1_pd(limit2), step = _mm_set1_pd(dt);
-  __m128d far = _mm_setzero_pd();
-  if (vx == nullptr) {
-    for (; i + 2 <= n; i += 2) {
-      const __m128d d_x = _mm_sub_pd(_mm_loadu_pd(x + i), _mm_loadu_pd(x0 + i));
-      const __m128d d_y = _mm_sub_pd(_mm_loadu_pd(y + i), _mm_loadu_pd(y0 + i));
-      far = _mm_or_pd(far, _mm_cmpnle_pd(_mm_add_pd(_mm_mul_pd(d_x, d_x), _mm_mul_pd(d_y, d_y)), limit));
-    }
-  } else {
-    for (; i + 2 <= n; i += 2) {
-      const __m128d px = _mm_add_pd(_mm_loadu_pd(x + i), _mm_mul_pd(_mm_loadu_pd(vx + i), step));
-      const __m128d py = _mm_add_pd(_mm_loadu_pd(y + i), _mm_mul_pd(_mm_loadu_pd(vy + i), step));
-      const __m128d d_x = _mm_sub_pd(px, _mm_loadu_pd(x0 + i));
-      const __m128d d_y = _mm_sub_pd(py, _mm_loadu_pd(y0 + i));
-      far = _mm_or_pd(far, _mm_cmpnle_pd(_mm_add_pd(_mm_mul_pd(d_x, d_x), _mm_mul_pd(d_y, d_y)), limit));
-    }
-  }
-  moved_far = _mm_movemask_pd(far) != 0;  // cmpnle: !(d² <= limit²), true for NaN
-#endif
-  for (; i < n; ++i) {
-    const double d_x = vx == nullptr ? x[i] - x0[i] : x[i] + vx[i] * dt - x0[i];
-    const double d_y = vy == nullptr ? y[i] - y0[i] : y[i] + vy[i] * dt - y0[i];
-    moved_far |= !(d_x * d_x + d_y * d_y <= limit2);
-  }
-  return moved_far;
-}
-
-/// moved_far_plain's displacements of grains [0, n), with v, as the largest d² and whether any
-/// is NaN: the same IEEE operations in the same order, so d² > limit² for some grain exactly
-/// when moved_far_plain answers true for that limit (NaN aside, which is flagged).
+/// The staleness check's first pass (see stale_at) over grains [0, n): the largest plain
+/// displacement² since the build, (x + v_x·dt − x0, y + v_y·dt − y0), or without the v terms
+/// when vx is null, and whether any is NaN. Some grain reads as far for a limit exactly when
+/// nan || max_d2 > limit² (PlainLookahead::reaches): a max and an OR, so any cut of the grains,
+/// merged, gives the answer of one pass. Two grains at a time with SSE2 (baseline x86-64): the
+/// same IEEE operations in the same order as the scalar loop (no FMA), so the same d².
 VerletList::PlainLookahead lookahead_plain(const double* x, const double* y, const double* x0, const double* y0,
                                            const double* vx, const double* vy, double dt, std::size_t n) noexcept {
   VerletList::PlainLookahead out;
@@ -223,16 +190,22 @@ VerletList::PlainLookahead lookahead_plain(const double* x, const double* y, con
 #if defined(__SSE2__)
   const __m128d step = _mm_set1_pd(dt);
   __m128d largest = _mm_setzero_pd(), unordered = _mm_setzero_pd();
-  for (; i + 2 <= n; i += 2) {
-    const __m128d px = _mm_add_pd(_mm_loadu_pd(x + i), _mm_mul_pd(_mm_loadu_pd(vx + i), step));
-    const __m128d py = _mm_add_pd(_mm_loadu_pd(y + i), _mm_mul_pd(_mm_loadu_pd(vy + i), step));
-    const __m128d d_x = _mm_sub_pd(px, _mm_loadu_pd(x0 + i));
-    const __m128d d_y = _mm_sub_pd(py, _mm_loadu_pd(y0 + i));
+  // maxpd returns its second operand when either is NaN: a NaN may drop the largest so far,
+  // but then the NaN flag answers for it.
+  const auto take = [&](__m128d d_x, __m128d d_y) {
     const __m128d d2 = _mm_add_pd(_mm_mul_pd(d_x, d_x), _mm_mul_pd(d_y, d_y));
     unordered = _mm_or_pd(unordered, _mm_cmpunord_pd(d2, d2));
-    // maxpd returns its second operand when either is NaN: a NaN may drop the largest so far,
-    // but then the NaN flag answers for it.
     largest = _mm_max_pd(largest, d2);
+  };
+  if (vx == nullptr) {
+    for (; i + 2 <= n; i += 2)
+      take(_mm_sub_pd(_mm_loadu_pd(x + i), _mm_loadu_pd(x0 + i)), _mm_sub_pd(_mm_loadu_pd(y + i), _mm_loadu_pd(y0 + i)));
+  } else {
+    for (; i + 2 <= n; i += 2) {
+      const __m128d px = _mm_add_pd(_mm_loadu_pd(x + i), _mm_mul_pd(_mm_loadu_pd(vx + i), step));
+      const __m128d py = _mm_add_pd(_mm_loadu_pd(y + i), _mm_mul_pd(_mm_loadu_pd(vy + i), step));
+      take(_mm_sub_pd(px, _mm_loadu_pd(x0 + i)), _mm_sub_pd(py, _mm_loadu_pd(y0 + i)));
+    }
   }
   double lanes[2];
   _mm_storeu_pd(lanes, largest);
@@ -240,8 +213,8 @@ VerletList::PlainLookahead lookahead_plain(const double* x, const double* y, con
   out.nan = _mm_movemask_pd(unordered) != 0;
 #endif
   for (; i < n; ++i) {
-    const double d_x = x[i] + vx[i] * dt - x0[i];
-    const double d_y = y[i] + vy[i] * dt - y0[i];
+    const double d_x = vx == nullptr ? x[i] - x0[i] : x[i] + vx[i] * dt - x0[i];
+    const double d_y = vy == nullptr ? y[i] - y0[i] : y[i] + vy[i] * dt - y0[i];
     const double d2 = d_x * d_x + d_y * d_y;
     if (d2 != d2) out.nan = true;
     else if (d2 > out.max_d2) out.max_d2 = d2;
@@ -276,7 +249,7 @@ bool VerletList::stale_at(const state::Coords& q, const state::Coords* v, double
   // Two passes at most. The first takes the plain difference for the x displacement, with no
   // minimum image: while a grain has moved less than the limit (< Lx/2) that difference is
   // what Box::dx returns, bit for bit, so when no grain reads as far the answer is exact; it
-  // is one pass over 2N doubles, two grains at a time, no branch (moved_far_plain). If some
+  // is one pass over 2N doubles, two grains at a time, no branch (lookahead_plain). If some
   // grain reads as far (about once per list life, or a grain whose x was wrapped or shifted since the
   // build: never in a run, where q is wrapped only at a rebuild, when q_built_ is taken) the
   // check is made again with Box::dx. No early exit; !(d² <= limit²) also catches NaN. On a
@@ -305,22 +278,21 @@ bool VerletList::stale_at(const state::Coords& q, const state::Coords* v, double
     }
     return moved_far != 0;
   };
-  const auto any_moved_far_plain = [&]() {
+  const auto first_pass = [&]() {
     const std::size_t chunks = team_ == nullptr ? 1 : team_->size();
-    if (chunks == 1) return moved_far_plain(x, y, x0, y0, vx, vy, dt, n, limit2);
-    bool far[parallel::ThreadTeam::kMaxSize] = {};
+    if (chunks == 1) return lookahead_plain(x, y, x0, y0, vx, vy, dt, n);
+    PlainLookahead part[parallel::ThreadTeam::kMaxSize];
     team_->run(chunks, [&](std::size_t c) noexcept {
       const auto [b, e] = parallel::grains_of(grain_cut_, n, chunks, c);
-      far[c] = moved_far_plain(x + b, y + b, x0 + b, y0 + b, vx == nullptr ? nullptr : vx + b,
-                               vy == nullptr ? nullptr : vy + b, dt, e - b, limit2);
+      part[c] = lookahead_plain(x + b, y + b, x0 + b, y0 + b, vx == nullptr ? nullptr : vx + b,
+                                vy == nullptr ? nullptr : vy + b, dt, e - b);
     });
-    return std::any_of(far, far + chunks, [](bool f) { return f; });
+    PlainLookahead merged;
+    for (std::size_t c = 0; c < chunks; ++c) merged.merge(part[c]);
+    return merged;
   };
-  // Made ahead (Simulation on a team, in the closing kick of the step before): d² > limit²
-  // for some grain exactly when the first pass would answer true.
-  const auto far_plain = [&]() {
-    return ahead != nullptr ? ahead->nan || ahead->max_d2 > limit2 : any_moved_far_plain();
-  };
+  // Made ahead (Simulation on a team, in the closing kick of the step before): the same pass.
+  const auto far_plain = [&]() { return ahead != nullptr ? ahead->reaches(limit2) : first_pass().reaches(limit2); };
   if (limit < 0.5 * Lx && !far_plain()) return false;
   return moved_far_exact();
 }

@@ -64,6 +64,8 @@ class VerletList {
       max_d2 = o.max_d2 > max_d2 ? o.max_d2 : max_d2;
       nan = nan || o.nan;
     }
+    /// Some grain reads as far for this limit²: !(d² <= limit²) for one of them.
+    [[nodiscard]] bool reaches(double limit2) const noexcept { return nan || max_d2 > limit2; }
   };
   /// `ahead`, when given, is the merge of plain_lookahead over every grain at this q and v:
   /// then the check does not pass over the grains again unless some grain reads as far.
