@@ -1,11 +1,14 @@
 #include "dilatancy/fit/collect.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <string>
+#include <system_error>
 
 #include "dilatancy/core/error.hpp"
 #include "dilatancy/io/checkpoint.hpp"
@@ -53,7 +56,11 @@ void make_run(const fs::path& path, Scene s, double level, bool complete = true)
 class CollectTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / "dilatancy_collect_test";
+    // One folder per test and process: ctest runs this fixture's tests at once (-j2), and a
+    // shared folder let one test's SetUp remove the files another was writing.
+    dir_ = fs::temp_directory_path() / ("dilatancy_collect_test_" +
+                                        std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
+                                        "_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_ / "runs");
     fs::create_directories(dir_ / "prepared");
@@ -73,6 +80,10 @@ class CollectTest : public ::testing::Test {
     io::write_checkpoint(dir_ / "runs" / "u8.h5.checkpoint", io::Checkpoint{{{"q", {1.0}}}, {}, {}});
     std::ofstream(dir_ / "manifest.toml") << "[[point]]\nU = 1\n";
     std::ofstream(dir_ / "runs" / "u0.log") << "log\n";
+  }
+  void TearDown() override {
+    std::error_code ignored;
+    fs::remove_all(dir_, ignored);
   }
   fs::path dir_;
 };
