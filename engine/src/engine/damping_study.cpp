@@ -5,8 +5,10 @@
 #include <ctime>
 #include <cmath>
 #include <cstdio>
+#include <iterator>
 #include <optional>
 #include <utility>
+#include <vector>
 
 #include "dilatancy/contact/hooke.hpp"
 #include "dilatancy/contact/pair_class.hpp"
@@ -63,15 +65,15 @@ constexpr double kStudiedGammas[] = {2e4, 1e5};
 /// per grain. z_max = 8 bounds a 2D bidisperse packing (measured ≤ 6 here) with a margin.
 constexpr double kWarmupCoordinationBound = 8.0;
 
-/// ceil(ratio) sub-steps of dt, refused past scene::kMaxSubsteps (or NaN) before it is made an
-/// integer: the cast of a larger ratio is undefined (the stability check refuses the scene
-/// itself the same way, stability.cpp; this covers the study's own γ' values).
+/// ceil(ratio) sub-steps of dt, refused as the stability check refuses its own count
+/// (scene::substeps_within_limit); this covers the study's own γ' values.
 std::int64_t substep_count(double ratio, const std::string& what, const std::string& remedy) {
-  if (!(ratio <= static_cast<double>(scene::kMaxSubsteps)))
+  const std::optional<std::int64_t> within = scene::substeps_within_limit(ratio);
+  if (!within)
     throw core::ConfigError("damping-study: " + what + " would need " + format_double(ratio) +
                             " sub-steps of integrator.dt, more than the limit of " +
                             std::to_string(scene::kMaxSubsteps) + ": lower " + remedy);
-  return static_cast<std::int64_t>(std::ceil(ratio));
+  return *within;
 }
 
 struct StudySubsteps {
@@ -388,8 +390,9 @@ DampingStudyResult run_damping_study(const DampingStudyOptions& options) {
   const Hooke prepare_law{k, scene::resolved_gamma(scene)};
   const std::string key = preparation_key(scene);
   const auto file = preparation_file(scene.prepare.cache_dir, key);
-  // Refused now, not after the preparation: the sub-steps each studied γ' needs.
-  for (const double gamma : kStudiedGammas) (void)study_substeps(gamma, k, dt, geometry.grains.mass);
+  // The sub-steps each studied γ' needs: refused now, not after the preparation.
+  std::vector<StudySubsteps> substeps_at;
+  for (const double gamma : kStudiedGammas) substeps_at.push_back(study_substeps(gamma, k, dt, geometry.grains.mass));
   std::optional<PreparedState> prepared = load_prepared(file, key, geometry);
   if (!prepared) {
     log_line(options, "preparing the packing (N = " + std::to_string(n) + ", once; kept in " + file.string() + ")");
@@ -403,7 +406,9 @@ DampingStudyResult run_damping_study(const DampingStudyOptions& options) {
   state::Coords q0 = prepared->q, v0 = prepared->v;
   v0[geometry.piston_x_index()] = geometry.U;
 
-  for (const double gamma : kStudiedGammas) {
+  for (std::size_t g = 0; g < std::size(kStudiedGammas); ++g) {
+    const double gamma = kStudiedGammas[g];
+    const StudySubsteps& substeps = substeps_at[g];
     StudyScene st;
     st.gamma = gamma;
     const contact::PairClass gg{contact::effective_mass(geometry.grains.mass, geometry.grains.mass), k, gamma};
@@ -412,7 +417,6 @@ DampingStudyResult run_damping_study(const DampingStudyOptions& options) {
     st.zeta_grain_wall = gw.damping_ratio();
     st.dt_crit_grain_grain = gg.critical_time_step();
     st.dt_crit_grain_wall = gw.critical_time_step();
-    const StudySubsteps substeps = study_substeps(gamma, k, dt, geometry.grains.mass);
     st.substeps_single_contact = substeps.single_contact;
     const std::string tag = "gamma' = " + format_double(gamma);
 

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <limits>
 #include <numbers>
+#include <optional>
 
 #include "dilatancy/contact/pair_class.hpp"
 #include "dilatancy/core/error.hpp"
@@ -233,14 +234,14 @@ StabilityReport check_stability(const scene::SceneConfig& s, std::optional<doubl
   std::int64_t substeps = asked_substeps > 0 ? asked_substeps : 1;
   bool too_many_substeps = false;
   if (asked_substeps == 0 && worst > kStabilityWarnFraction) {
-    // Refused past kMaxSubsteps, before the count is made an integer: contact.k = 2e50 asked
-    // for 3.7e22 sub-steps, past any int64 (tests/fuzz, scene_toml). The sub-steps are then
-    // kept at the most, so that the figures below stay finite and name the limit too.
-    const double needed = std::ceil(worst / kSubstepTarget);
-    too_many_substeps = !(needed <= static_cast<double>(scene::kMaxSubsteps));
-    if (!too_many_substeps) {
-      substeps = static_cast<std::int64_t>(needed);
+    // Refused past kMaxSubsteps (scene::substeps_within_limit). The sub-steps are then kept at
+    // the most, so that the figures below stay finite and name the limit too.
+    const std::optional<std::int64_t> within = scene::substeps_within_limit(worst / kSubstepTarget);
+    too_many_substeps = !within;
+    if (within) {
+      substeps = *within;
     } else {
+      const double needed = std::ceil(worst / kSubstepTarget);
       substeps = scene::kMaxSubsteps;
       add(r, Severity::refusal, "integrator.dt",
           "integrator.substeps = 0 (auto) would need " + format_double(needed) + " sub-steps (integrator.dt = " +

@@ -100,18 +100,22 @@ class MemberArrays {
 /// grains one block of x and the same block of y, cut at a multiple of 64 grains as the force
 /// evaluation cuts them (granular_system.hpp).
 class SharedArrays {
+  /// The force evaluation's cut unit (GranularSystem's kDissipationBlock, private there).
+  static constexpr std::size_t kCutGrains = 64;
+
  public:
   SharedArrays(std::size_t grains, std::size_t members) : grains_(grains), cut_(members + 1, grains) {
     for (state::Coords* x : {&q_, &v_, &a_}) {
       x->resize(2 * grains);
       for (std::size_t i = 0; i < x->size(); ++i) (*x)[i] = 1e-3 * static_cast<double>(i % 13);
     }
-    for (std::size_t t = 0; t < members; ++t) cut_[t] = std::min(grains, (block_of(grains, members, t).first + 32) / 64 * 64);
     cut_[0] = 0;
+    for (std::size_t t = 1; t < members; ++t)
+      cut_[t] = std::min(grains, (block_of(grains, members, t).first + kCutGrains / 2) / kCutGrains * kCutGrains);
   }
   /// Member t's part of the pass.
   void kick_drift(std::size_t t, double dt) noexcept {
-    const std::size_t begin = cut_[t], end = std::max(begin, cut_[t + 1]);
+    const std::size_t begin = cut_[t], end = cut_[t + 1];
     for (std::size_t axis = 0; axis < 2; ++axis) {
       const std::size_t at = axis * grains_ + begin;
       kick_drift_block(q_.data() + at, v_.data() + at, a_.data() + at, end - begin, dt);

@@ -292,7 +292,7 @@ bool VerletList::stale_at(const state::Coords& q, const state::Coords* v, double
     return merged;
   };
   // Made ahead (Simulation on a team, in the closing kick of the step before): the same pass.
-  const auto far_plain = [&]() { return ahead != nullptr ? ahead->reaches(limit2) : first_pass().reaches(limit2); };
+  const auto far_plain = [&]() { return (ahead != nullptr ? *ahead : first_pass()).reaches(limit2); };
   if (limit < 0.5 * Lx && !far_plain()) return false;
   return moved_far_exact();
 }

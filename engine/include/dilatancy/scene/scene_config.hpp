@@ -5,6 +5,7 @@
 /// A scene uses only what it names: walls, piston, gravity and the preparation can be left out
 /// (walls.bottom / walls.top = false, gravity.g = 0, prepare.enabled = false), and grains can be
 /// listed explicitly, so a two-disk collision is a scene file like the paper's run.
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -140,6 +141,16 @@ void describe(ContactConfig& c, F&& field) {
 /// The most grain sub-steps per dt, asked (integrator.substeps) or automatic (the stability
 /// check refuses a scene that would need more).
 inline constexpr std::int64_t kMaxSubsteps = 10000;
+
+/// ceil(ratio) sub-steps of dt for a ratio dt / (the step it needs), or none past kMaxSubsteps
+/// (and for NaN): decided before the count is made an integer, whose cast past int64 is
+/// undefined (contact.k = 2e50 asked for 3.7e22, tests/fuzz). Every automatic count goes
+/// through here: the stability check's and the damping study's.
+[[nodiscard]] inline std::optional<std::int64_t> substeps_within_limit(double ratio) noexcept {
+  const double needed = std::ceil(ratio);
+  if (!(needed <= static_cast<double>(kMaxSubsteps))) return std::nullopt;
+  return static_cast<std::int64_t>(needed);
+}
 
 /// [integrator]
 struct IntegratorConfig {
