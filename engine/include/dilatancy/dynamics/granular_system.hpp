@@ -19,7 +19,8 @@
 /// On a ThreadTeam of T threads (integrator.threads) the same sums are made in the same order,
 /// so the results are bitwise those of one thread (docs/performance.md, "Two threads"):
 ///   - member t owns the grains of one index block [cut_t, cut_t+1) (cuts at multiples of
-///     kDissipationBlock, chosen at each list build so that the members' work is equal);
+///     kDissipationBlock, chosen at each list build so that the members' times are equal: a
+///     model of the work, corrected by how long each member took under the previous cut);
 ///   - member t computes, in list order, every listed pair with a grain of its own (a list of
 ///     them is made at each list build) and adds each force only to its own grains: a pair
 ///     between two members' grains is computed by both, each keeping its half. So every grain's
@@ -36,6 +37,7 @@
 /// This needs the compiler not to contract a·b + c into an FMA in one path and not in the
 /// other; the build passes -ffp-contract=off.
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -85,10 +87,13 @@ class GranularSystem {
       last_shared_ = 0;
     } else {
       update_split(g, n);
-      const Split& sp = split_;
+      Split& sp = split_;
       team_->run(sp.members, [&](std::size_t t) noexcept {
-        const MemberPairs& m = sp.pairs[t];
+        Member& m = sp.member[t];
+        const auto start = std::chrono::steady_clock::now();
         add_member(q, v, g, sp.cut[t], sp.cut[t + 1], m.first.data(), m.second.data(), m.first.size());
+        m.busy_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        ++m.evaluations;
       });
       last_shared_ = sp.shared;
     }
@@ -411,10 +416,17 @@ class GranularSystem {
     return totals;
   }
 
-  /// A member's listed grain pairs, in list order. Cache-line aligned: members fill theirs at
-  /// once.
-  struct alignas(64) MemberPairs {
+  /// What one member of the team keeps between list builds: its listed grain pairs in list
+  /// order, filled by the member itself (so they sit in its core's cache), its scratch for the
+  /// work count, and how long its force evaluations took under the current cut. Cache-line
+  /// aligned: the members write theirs at once.
+  struct alignas(64) Member {
     std::vector<std::uint32_t> first, second;
+    std::vector<double> work;       // per dissipation block: the work of this member's share of the pairs
+    std::size_t shared = 0;         // its pairs whose other grain is another member's, counted once
+    double modeled_work = 0.0;      // the work of its blocks under the current cut
+    double busy_seconds = 0.0;      // wall time of its evaluations under the current cut
+    std::size_t evaluations = 0;
   };
 
   /// The cut of the grains into the team's members, valid for one list build.
@@ -424,7 +436,8 @@ class GranularSystem {
     std::vector<std::uint32_t> cut;     // member t owns the grains [cut[t], cut[t + 1])
     std::vector<double> work;           // per dissipation block: the work of its grains' pairs
     std::vector<std::uint8_t> owner;    // per dissipation block: its member
-    std::vector<MemberPairs> pairs;     // per member
+    std::vector<double> share;          // per member: the fraction of the total work it gets
+    std::vector<Member> member;
     std::size_t shared = 0;             // listed pairs in two members' lists
   };
 
@@ -438,60 +451,121 @@ class GranularSystem {
   /// first evaluation after each list build; it changes little in a list's life. A wall pair
   /// costs 1 + kTouchingCost. Only the speed depends on these: any cut gives the same bits.
   static constexpr double kTouchingCost = 2.5;
+  /// Evaluations a cut must have been timed over before the next cut follows the timings.
+  static constexpr std::size_t kTimedEvaluations = 8;
 
-  void update_split(const Views& g, std::size_t n) const {
-    const std::size_t members = team_->size();
-    const auto& gg = neighbors_.grain_pairs();
-    if (split_.members == members && split_.built == neighbors_.rebuild_count() && split_.cut.back() == n) return;
+  /// The model above is wrong by a few per cent, and not the same way for every scene, and a
+  /// member's core may run slower than another's (a shared host): in the measurements of
+  /// docs/performance.md ("Session 11") the worker's block took 5-20 % longer than the
+  /// caller's. So each cut gives member t the share s_t of the modelled work that equalises
+  /// the members' measured times under the previous cut: its time per unit of work was
+  /// r_t = busy_t / work_t, so s_t ∝ 1 / r_t, taken half way from the old share (the rate
+  /// belongs to the region as much as to the member, so a full step could overshoot). The
+  /// timings decide only who does what, never the bits.
+  void rebalance_shares() const {
     Split& sp = split_;
-    sp.members = members;
-    sp.built = neighbors_.rebuild_count();
-    // The work of each block's grains: every pair is counted at its lower grain's block.
-    const std::size_t n_blocks = (n + kDissipationBlock - 1) / kDissipationBlock;
-    sp.work.assign(n_blocks, 0.0);
+    const std::size_t members = sp.member.size();
+    if (sp.share.size() != members) sp.share.assign(members, 1.0 / static_cast<double>(members));
+    double sum = 0.0;
+    std::vector<double> speed(members, 0.0);
+    for (std::size_t t = 0; t < members; ++t) {
+      const Member& m = sp.member[t];
+      if (m.evaluations < kTimedEvaluations || m.busy_seconds <= 0.0 || m.modeled_work <= 0.0) return;
+      speed[t] = m.modeled_work / m.busy_seconds;
+      sum += speed[t];
+    }
+    // No member below a quarter of an equal share: a descheduled member's one slow spell must
+    // not leave it without grains (and the team's chunks without work to steal).
+    const double floor = 0.25 / static_cast<double>(members);
+    double total = 0.0;
+    for (std::size_t t = 0; t < members; ++t) {
+      sp.share[t] = std::max(floor, 0.5 * sp.share[t] + 0.5 * speed[t] / sum);
+      total += sp.share[t];
+    }
+    for (double& x : sp.share) x /= total;
+  }
+
+  /// Member t's share of the work count: the pairs [k_t, k_{t+1}) of equal ranges, each counted
+  /// at its lower grain's block, and the wall pairs in the same way. Every term is a multiple
+  /// of 0.5 far below 2^52, so the members' sums add up exactly: the cut does not depend on
+  /// the team.
+  void count_work(const Views& g, std::size_t t, std::size_t members) const noexcept {
+    const auto& gg = neighbors_.grain_pairs();
+    double* work = split_.member[t].work.data();  // zeroed, one entry per block
     const scene::Box box = geometry_.box;
-    for (std::size_t k = 0; k < gg.size(); ++k) {
+    const auto [begin, end] = parallel::block_of(gg.size(), members, t);
+    for (std::size_t k = begin; k < end; ++k) {
       const std::uint32_t i = gg.first[k], j = gg.second[k];
       const double dx = box.dx(g.p.x[i], g.p.x[j]), dy = g.p.y[i] - g.p.y[j];
       const double reach = g.radius[i] + g.radius[j];
       const bool touching = dx * dx + dy * dy < reach * reach;
-      sp.work[std::min(i, j) / kDissipationBlock] += 1.0 + (touching ? kTouchingCost : 0.0);
+      work[std::min(i, j) / kDissipationBlock] += 1.0 + (touching ? kTouchingCost : 0.0);
     }
-    for (const auto* walls : {&neighbors_.bottom_pairs(), &neighbors_.top_pairs()})
-      for (const std::uint32_t i : walls->first) sp.work[i / kDissipationBlock] += 1.0 + kTouchingCost;
+    for (const auto* walls : {&neighbors_.bottom_pairs(), &neighbors_.top_pairs()}) {
+      const auto [wall_begin, wall_end] = parallel::block_of(walls->size(), members, t);
+      for (std::size_t k = wall_begin; k < wall_end; ++k) work[walls->first[k] / kDissipationBlock] += 1.0 + kTouchingCost;
+    }
+  }
+
+  /// Member t's list: every listed pair with a grain of its own, in list order.
+  void fill_member_pairs(std::size_t t) const {
+    const auto& gg = neighbors_.grain_pairs();
+    Member& m = split_.member[t];
+    const std::vector<std::uint8_t>& owner = split_.owner;
+    m.first.clear();
+    m.second.clear();
+    m.shared = 0;
+    for (std::size_t k = 0; k < gg.size(); ++k) {
+      const std::uint32_t i = gg.first[k], j = gg.second[k];
+      const std::uint8_t oi = owner[i / kDissipationBlock], oj = owner[j / kDissipationBlock];
+      if (oi != t && oj != t) continue;
+      m.first.push_back(i);
+      m.second.push_back(j);
+      m.shared += (oi == t && oj != t);
+    }
+  }
+
+  /// A new cut at each list build: the work of each block counted by the members, the cut by
+  /// the members' shares, then each member's list made by the member.
+  void update_split(const Views& g, std::size_t n) const {
+    const std::size_t members = team_->size();
+    if (split_.members == members && split_.built == neighbors_.rebuild_count() && split_.cut.back() == n) return;
+    Split& sp = split_;
+    if (sp.members != members) {
+      sp.member.assign(members, Member{});
+      sp.share.clear();
+    }
+    rebalance_shares();
+    sp.members = members;
+    sp.built = neighbors_.rebuild_count();
+    const std::size_t n_blocks = (n + kDissipationBlock - 1) / kDissipationBlock;
+    for (Member& m : sp.member) m.work.assign(n_blocks, 0.0);
+    team_->run(members, [&](std::size_t t) noexcept { count_work(g, t, members); });
+    sp.work.assign(n_blocks, 0.0);
+    for (const Member& m : sp.member)
+      for (std::size_t b = 0; b < n_blocks; ++b) sp.work[b] += m.work[b];
     double total = 0.0;
     for (const double w : sp.work) total += w;
-    // Member t's blocks start where the work before them reaches t / members of the total.
+    // Member t's blocks start where the work before them reaches its predecessors' shares.
     sp.cut.assign(members + 1, static_cast<std::uint32_t>(n));
     sp.cut[0] = 0;
     sp.owner.assign(n_blocks, 0);
-    double before = 0.0;
+    double before = 0.0, reach = total * sp.share[0];
     std::size_t t = 0;
     for (std::size_t b = 0; b < n_blocks; ++b) {
-      while (t + 1 < members && before >= total * static_cast<double>(t + 1) / static_cast<double>(members)) {
+      while (t + 1 < members && before >= reach) {
         ++t;
         sp.cut[t] = static_cast<std::uint32_t>(b * kDissipationBlock);
+        reach += total * sp.share[t];
       }
       sp.owner[b] = static_cast<std::uint8_t>(t);
       before += sp.work[b];
     }
-    sp.pairs.resize(members);
-    for (MemberPairs& m : sp.pairs) {
-      m.first.clear();
-      m.second.clear();
-    }
+    for (Member& m : sp.member) m = {std::move(m.first), std::move(m.second), std::move(m.work), 0, 0.0, 0.0, 0};
+    for (std::size_t b = 0; b < n_blocks; ++b) sp.member[sp.owner[b]].modeled_work += sp.work[b];
+    team_->run(members, [&](std::size_t u) { fill_member_pairs(u); });
     sp.shared = 0;
-    for (std::size_t k = 0; k < gg.size(); ++k) {
-      const std::uint32_t i = gg.first[k], j = gg.second[k];
-      const std::uint8_t oi = sp.owner[i / kDissipationBlock], oj = sp.owner[j / kDissipationBlock];
-      sp.pairs[oi].first.push_back(i);
-      sp.pairs[oi].second.push_back(j);
-      if (oj != oi) {
-        sp.pairs[oj].first.push_back(i);
-        sp.pairs[oj].second.push_back(j);
-        ++sp.shared;
-      }
-    }
+    for (const Member& m : sp.member) sp.shared += m.shared;
   }
 
   const SceneGeometry& geometry_;
