@@ -523,9 +523,10 @@ std::string bench_table(const std::vector<BenchResult>& results) {
   }
   out +=
       "# breakdown: share of the timed wall time (sums to 100%); nb-chk/nb-reb: neighbour-list checks\n"
-      "# (every step; on 2+ threads its pass over the grains is made in the closing kick, under integr)\n"
-      "# and rebuilds; integr: the stepper's vector updates + energy account; observ: the\n"
+      "# (every step) and rebuilds; integr: the stepper's vector updates + energy account; observ: the\n"
       "# samples (every run.sample_dt: finite check, energies, profiles); other: the loop, clock reads;\n"
+      "# on 2+ threads the closing kick, and in it the check's pass over the grains, runs in the force\n"
+      "# evaluation's chunks: under forces;\n"
       "# pairs/N: Verlet-list pairs (grain-grain + grain-wall) per grain at the end; cpu%: CPU time\n"
       "# over wall time of the timed steps, per thread (below 100: descheduled by other load)\n";
   bool memory_header = false;

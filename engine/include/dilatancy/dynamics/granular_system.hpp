@@ -76,32 +76,23 @@ class GranularSystem {
 
   void operator()(const state::Coords& q, const state::Coords& v, state::Coords& a,
                   double /*t*/) const {
-    const SceneGeometry& s = geometry_;
-    const std::size_t n = s.grain_count();
-    const Views g{state::components(q, n), state::components(v, n), state::components(a, n),
-                  s.grains.radius.data()};
-    prepare_sums(n);
-    if (team_ == nullptr || team_->size() == 1) {
-      const auto& gg = neighbors_.grain_pairs();
-      add_member(q, v, g, 0, static_cast<std::uint32_t>(n), gg.first.data(), gg.second.data(), gg.size());
-      last_shared_ = 0;
-    } else {
-      update_split(g, n);
-      Split& sp = split_;
-      team_->run(sp.members, [&](std::size_t t) noexcept {
-        Member& m = sp.member[t];
-        const auto start = std::chrono::steady_clock::now();
-        add_member(q, v, g, sp.cut[t], sp.cut[t + 1], m.first.data(), m.second.data(), m.first.size());
-        m.busy_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-        ++m.evaluations;
-      });
-      last_shared_ = sp.shared;
-    }
-    ForceTotals totals = sum_totals(n);
-    add_piston_entries(v, a, totals);
-    if (drag_ != 0.0) totals.drag_power += drag_ * s.grains.mass * sum_of_squares(g.w, n);
-    last_ = totals;
-    if (capture_acceleration_) captured_ = a;
+    evaluate(q, v, a, nullptr, nullptr);
+  }
+
+  /// Work for each member's chunk of a team evaluation, given the member and its grains
+  /// [begin, end), called once their accelerations are complete (all but the piston's entries,
+  /// which follow the team's run): the stepper's closing kick, in the same chunk as the forces
+  /// (HalfStepVerlet). It may write anything the evaluation does not read: not q or v, nor
+  /// another member's a.
+  using AfterMember = void (*)(void* context, std::size_t member, std::size_t begin, std::size_t end) noexcept;
+
+  /// On a team of more than one: the evaluation, with after(context, member, its grains) in each
+  /// member's chunk, and true. Otherwise false, and nothing is evaluated.
+  bool evaluate_then(const state::Coords& q, const state::Coords& v, state::Coords& a, double /*t*/,
+                     AfterMember after, void* context) const {
+    if (team_ == nullptr || team_->size() == 1) return false;
+    evaluate(q, v, a, after, context);
+    return true;
   }
 
   /// Evaluate on this team from now on (nullptr or a team of 1: on the calling thread). The
@@ -127,6 +118,38 @@ class GranularSystem {
   void set_drag(double drag) noexcept { drag_ = drag; }
 
  private:
+  /// The evaluation, with after() in each member's chunk when on a team and given.
+  void evaluate(const state::Coords& q, const state::Coords& v, state::Coords& a, AfterMember after,
+                void* context) const {
+    const SceneGeometry& s = geometry_;
+    const std::size_t n = s.grain_count();
+    const Views g{state::components(q, n), state::components(v, n), state::components(a, n),
+                  s.grains.radius.data()};
+    prepare_sums(n);
+    if (team_ == nullptr || team_->size() == 1) {
+      const auto& gg = neighbors_.grain_pairs();
+      add_member(q, v, g, 0, static_cast<std::uint32_t>(n), gg.first.data(), gg.second.data(), gg.size());
+      last_shared_ = 0;
+    } else {
+      update_split(g, n);
+      Split& sp = split_;
+      team_->run(sp.members, [&](std::size_t t) noexcept {
+        Member& m = sp.member[t];
+        const auto start = std::chrono::steady_clock::now();
+        add_member(q, v, g, sp.cut[t], sp.cut[t + 1], m.first.data(), m.second.data(), m.first.size());
+        if (after != nullptr) after(context, t, sp.cut[t], sp.cut[t + 1]);
+        m.busy_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        ++m.evaluations;
+      });
+      last_shared_ = sp.shared;
+    }
+    ForceTotals totals = sum_totals(n);
+    add_piston_entries(v, a, totals);
+    if (drag_ != 0.0) totals.drag_power += drag_ * s.grains.mass * sum_of_squares(g.w, n);
+    last_ = totals;
+    if (capture_acceleration_) captured_ = a;
+  }
+
   /// The grain blocks of one evaluation.
   struct Views {
     state::Components<const double> p, w;  // positions, velocities

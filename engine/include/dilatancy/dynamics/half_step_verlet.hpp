@@ -26,7 +26,15 @@
 /// loop, so the bits do not depend on the team (threads_test.cpp). set_after_kick adds work to
 /// each chunk of the closing kick, on the grains it has just updated (Simulation: the next
 /// step's staleness check).
+///
+/// With a system that runs work in its own team chunks (GranularSystem::evaluate_then), the
+/// closing kick of a member's grains is made in the member's force chunk, as soon as their
+/// accelerations are complete: two team runs a step instead of three, and the force cut, which
+/// balances the members' measured times, balances the kick with them. v_half is then kept in
+/// a buffer of its own (a member's kick writes v while another member's forces still read the
+/// half-step velocities); the operations on every element are the same, so are the bits.
 #include <cstddef>
+#include <concepts>
 #include <cstdint>
 #include <type_traits>
 #include <utility>
@@ -112,6 +120,21 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
     const Sum2 kick(one, one_half * dt);
     typename odeint::unwrap_reference<System>::type& sys = system;
     if (on_team(vout)) {
+      if constexpr (kicks_in_system<decltype(sys), CoorOut, VelocityOut, AccelerationOut>) {
+        // v_half in a buffer of its own, so that a member's closing kick (which writes vout)
+        // cannot change a velocity another member's forces still read.
+        velocity_type& v_half = v_half_.m_v;
+        odeint::adjust_size_by_resizeability(v_half_, vout, typename odeint::is_resizeable<velocity_type>::type());
+        for_each_on_team(nullptr, kick_drift, v_half, vin, ain, qout, qin);
+        ClosingKick<Sum2, VelocityOut, AccelerationOut> closing{this, kick, &vout, &v_half, &aout};
+        if (sys.evaluate_then(qout, std::as_const(v_half), aout, t + dt, &decltype(closing)::chunk, &closing)) {
+          for (std::size_t i = 2 * block_; i < vout.size(); ++i) kick(vout[i], v_half[i], aout[i]);  // the rest
+        } else {
+          sys(qout, std::as_const(v_half), aout, t + dt);
+          for_each_on_team(after_kick_, kick, vout, v_half, aout);
+        }
+        return;
+      }
       for_each_on_team(nullptr, kick_drift, vout, vin, ain, qout, qin);
       sys(qout, std::as_const(vout), aout, t + dt);
       for_each_on_team(after_kick_, kick, vout, vout, aout);
@@ -154,6 +177,35 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
     void operator()(V& v, const VIn& v_in, const A& a, Q& q, const QIn& q_in) const {
       kick(v, v_in, a);
       drift(q, q_in, v);
+    }
+  };
+
+  /// A system that can run work in its own team chunks right after their forces
+  /// (GranularSystem::evaluate_then): the closing kick goes there, one team run a step fewer.
+  template <class Sys, class Q, class V, class A>
+  static constexpr bool kicks_in_system =
+      requires(Sys& sys, const Q& q, const V& v, A& a, time_type t, void* context) {
+        { sys.evaluate_then(q, v, a, t, static_cast<void (*)(void*, std::size_t, std::size_t, std::size_t) noexcept>(nullptr), context) } -> std::convertible_to<bool>;
+      };
+
+  /// The closing kick v = v_half + ½ a dt of one chunk's grains (their x and y blocks), then
+  /// after_kick: what for_each_on_team does for that chunk, called by the system's chunk.
+  template <class Sum2, class V, class A>
+  struct ClosingKick {
+    const HalfStepVerlet* stepper;
+    Sum2 kick;
+    V* v;
+    const velocity_type* v_half;
+    const A* a;
+    static void chunk(void* context, std::size_t c, std::size_t begin, std::size_t end) noexcept {
+      const auto& self = *static_cast<const ClosingKick*>(context);
+      V& v = *self.v;
+      const velocity_type& v_half = *self.v_half;
+      const A& a = *self.a;
+      const std::size_t block = self.stepper->block_;
+      for (std::size_t i = begin; i < end; ++i) self.kick(v[i], v_half[i], a[i]);
+      for (std::size_t i = block + begin; i < block + end; ++i) self.kick(v[i], v_half[i], a[i]);
+      if (self.stepper->after_kick_ != nullptr) self.stepper->after_kick_(self.stepper->after_kick_context_, c, begin, end);
     }
   };
 
@@ -255,6 +307,7 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
   void* after_kick_context_ = nullptr;  // not owned
   bool first_call_ = true;
   wrapped_acceleration_type a_;
+  odeint::state_wrapper<velocity_type> v_half_;  // team runs whose system kicks in its chunks only
 };
 
 }  // namespace dilatancy::dynamics
