@@ -164,6 +164,13 @@ TEST(Threads, ShearedDenseSceneIsBitwiseTheSameOnOneTwoAndThreeThreads) {
   expect_thread_count_independent<dilatancy::contact::Hooke, HalfStep>(dilatancy::contact::Hooke{2e5, 10.0}, 0.0);
 }
 
+TEST(Threads, HalfStepWithDragIsBitwiseTheSame) {
+  // On a team the closing kick runs in each member's force chunk (evaluate_then) and writes v
+  // before the evaluation sums the drag's power over the half-step velocities: those have a
+  // buffer of their own there, and the sum must read them, not the kicked v.
+  expect_thread_count_independent<dilatancy::contact::Hooke, HalfStep>(dilatancy::contact::Hooke{2e5, 10.0}, 0.5);
+}
+
 TEST(Threads, HertzWithTheOdeintStepperAndDragIsBitwiseTheSame) {
   // odeint's velocity_verlet keeps its own (serial) algebra: only forces and lists are cut.
   // The drag (preparation) adds its power in a serial sum after the cut loops.

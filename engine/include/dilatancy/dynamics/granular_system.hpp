@@ -489,20 +489,18 @@ class GranularSystem {
     Split& sp = split_;
     const std::size_t members = sp.member.size();
     if (sp.share.size() != members) sp.share.assign(members, 1.0 / static_cast<double>(members));
+    const auto speed = [](const Member& m) { return m.modeled_work / m.busy_seconds; };  // work per second
     double sum = 0.0;
-    std::vector<double> speed(members, 0.0);
-    for (std::size_t t = 0; t < members; ++t) {
-      const Member& m = sp.member[t];
+    for (const Member& m : sp.member) {
       if (m.evaluations < kTimedEvaluations || m.busy_seconds <= 0.0 || m.modeled_work <= 0.0) return;
-      speed[t] = m.modeled_work / m.busy_seconds;
-      sum += speed[t];
+      sum += speed(m);
     }
     // No member below a quarter of an equal share: a descheduled member's one slow spell must
     // not leave it without grains (and the team's chunks without work to steal).
     const double floor = 0.25 / static_cast<double>(members);
     double total = 0.0;
     for (std::size_t t = 0; t < members; ++t) {
-      sp.share[t] = std::max(floor, 0.5 * sp.share[t] + 0.5 * speed[t] / sum);
+      sp.share[t] = std::max(floor, 0.5 * sp.share[t] + 0.5 * speed(sp.member[t]) / sum);
       total += sp.share[t];
     }
     for (double& x : sp.share) x /= total;
@@ -584,7 +582,11 @@ class GranularSystem {
       sp.owner[b] = static_cast<std::uint8_t>(t);
       before += sp.work[b];
     }
-    for (Member& m : sp.member) m = {std::move(m.first), std::move(m.second), std::move(m.work), 0, 0.0, 0.0, 0};
+    for (Member& m : sp.member) {  // the new cut's clock starts
+      m.modeled_work = 0.0;
+      m.busy_seconds = 0.0;
+      m.evaluations = 0;
+    }
     for (std::size_t b = 0; b < n_blocks; ++b) sp.member[sp.owner[b]].modeled_work += sp.work[b];
     team_->run(members, [&](std::size_t u) { fill_member_pairs(u); });
     sp.shared = 0;
