@@ -19,6 +19,7 @@
 #include "dilatancy/core/build_info.hpp"
 #include "dilatancy/core/error.hpp"
 #include "dilatancy/core/json_writer.hpp"
+#include "dilatancy/core/median.hpp"
 #include "dilatancy/dynamics/half_step_verlet.hpp"
 #include "dilatancy/dynamics/prepare_protocol.hpp"
 #include "dilatancy/dynamics/stability.hpp"
@@ -427,12 +428,7 @@ std::vector<BenchResult> run_bench(const BenchOptions& options) {
 }
 
 std::vector<BenchSpeedup> bench_speedups(const std::vector<BenchResult>& results) {
-  const auto median = [](std::vector<double> x) {
-    if (x.empty()) return 0.0;
-    std::sort(x.begin(), x.end());
-    const std::size_t h = x.size() / 2;
-    return x.size() % 2 == 1 ? x[h] : 0.5 * (x[h - 1] + x[h]);
-  };
+  using core::median;
   std::vector<BenchSpeedup> out;
   std::vector<std::string> names;
   for (const auto& r : results)

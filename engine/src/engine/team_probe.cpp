@@ -12,6 +12,7 @@
 #include "dilatancy/core/build_info.hpp"
 #include "dilatancy/core/error.hpp"
 #include "dilatancy/core/json_writer.hpp"
+#include "dilatancy/core/median.hpp"
 #include "dilatancy/parallel/thread_team.hpp"
 #include "dilatancy/state/state.hpp"
 
@@ -22,10 +23,7 @@ namespace {
 using clock = std::chrono::steady_clock;
 constexpr int kRounds = 5;
 
-double median(std::vector<double> values) {
-  std::sort(values.begin(), values.end());
-  return values[values.size() / 2];
-}
+using core::median;
 
 /// Mean time of one call of f over `repeats` calls [µs], after a tenth as many untimed.
 template <class F>
