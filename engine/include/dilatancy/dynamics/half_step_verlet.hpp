@@ -160,7 +160,7 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
   /// Work for each team chunk right after its closing kick, given the chunk and its grains
   /// [begin, end): it runs where those grains' new q and v were just written (Simulation: the
   /// next step's staleness check, VerletList::plain_lookahead). Only on the team path.
-  using AfterKick = void (*)(void* context, std::size_t chunk, std::size_t begin, std::size_t end);
+  using AfterKick = void (*)(void* context, std::size_t chunk, std::size_t begin, std::size_t end) noexcept;
   /// `after` with `context` from now on (nullptr: none); the context must outlive the steps.
   void set_after_kick(AfterKick after, void* context) noexcept {
     after_kick_ = after;
@@ -185,7 +185,7 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
   template <class Sys, class Q, class V, class A>
   static constexpr bool kicks_in_system =
       requires(Sys& sys, const Q& q, const V& v, A& a, time_type t, void* context) {
-        { sys.evaluate_then(q, v, a, t, static_cast<void (*)(void*, std::size_t, std::size_t, std::size_t) noexcept>(nullptr), context) } -> std::convertible_to<bool>;
+        { sys.evaluate_then(q, v, a, t, static_cast<AfterKick>(nullptr), context) } -> std::convertible_to<bool>;
       };
 
   /// The closing kick v = v_half + ½ a dt of one chunk's grains (their x and y blocks), then
@@ -199,12 +199,7 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
     const A* a;
     static void chunk(void* context, std::size_t c, std::size_t begin, std::size_t end) noexcept {
       const auto& self = *static_cast<const ClosingKick*>(context);
-      V& v = *self.v;
-      const velocity_type& v_half = *self.v_half;
-      const A& a = *self.a;
-      const std::size_t block = self.stepper->block_;
-      for (std::size_t i = begin; i < end; ++i) self.kick(v[i], v_half[i], a[i]);
-      for (std::size_t i = block + begin; i < block + end; ++i) self.kick(v[i], v_half[i], a[i]);
+      self.stepper->update_grains(self.kick, begin, end, *self.v, *self.v_half, *self.a);
       if (self.stepper->after_kick_ != nullptr) self.stepper->after_kick_(self.stepper->after_kick_context_, c, begin, end);
     }
   };
@@ -285,12 +280,19 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
     void* const context = after_kick_context_;
     team_->run(chunks, [&](std::size_t c) {
       const auto [begin, end] = parallel::grains_of(grain_cut_, block, chunks, c);
-      for (std::size_t i = begin; i < end; ++i) op(first[i], rest[i]...);
-      for (std::size_t i = block + begin; i < block + end; ++i) op(first[i], rest[i]...);
+      update_grains(op, begin, end, first, rest...);
       if (c + 1 == chunks)
         for (std::size_t i = 2 * block; i < size; ++i) op(first[i], rest[i]...);
       if (after != nullptr) after(context, c, begin, end);
     });
+  }
+
+  /// op(x_0[i], x_1[i], …) for the grains [begin, end): their entries in the x block and in the
+  /// y block of the layout (one team chunk's grains).
+  template <class Op, class First, class... Rest>
+  void update_grains(const Op& op, std::size_t begin, std::size_t end, First& first, Rest&... rest) const {
+    for (std::size_t i = begin; i < end; ++i) op(first[i], rest[i]...);
+    for (std::size_t i = block_ + begin; i < block_ + end; ++i) op(first[i], rest[i]...);
   }
 
   template <class StateIn>
