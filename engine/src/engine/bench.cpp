@@ -460,6 +460,7 @@ std::vector<BenchSpeedup> bench_speedups(const std::vector<BenchResult>& results
       }
       s.median_steps_per_second = median(rates);
       s.ratio = first_median > 0 ? s.median_steps_per_second / first_median : 0.0;
+      s.median_round_ratio = median(s.round_ratios);
       out.push_back(std::move(s));
     }
   }
@@ -491,7 +492,7 @@ std::string bench_json(const std::vector<BenchResult>& results) {
   for (const auto& s : bench_speedups(results)) {
     j.begin_object().field("name", s.name).field("threads", s.threads);
     j.field("median_steps_per_second", s.median_steps_per_second).field("ratio", s.ratio);
-    j.key("round_ratios").array(s.round_ratios).end_object();
+    j.key("round_ratios").array(s.round_ratios).field("median_round_ratio", s.median_round_ratio).end_object();
   }
   return j.end_array().end_object().str();
 }
@@ -541,15 +542,16 @@ std::string bench_table(const std::vector<BenchResult>& results) {
   bool several = false;
   for (const auto& s : speedups) several = several || s.threads != speedups.front().threads;
   if (!several) return out;
-  out += "# thread counts side by side (median steps/s over the rounds; ratio to the first count)\n";
+  out += "# thread counts side by side (median steps/s over the rounds; ratio to the first count's; the median of\n"
+         "# each round's own ratio, which a host's slow spells disturb less: many short rounds measure best)\n";
   for (const auto& s : speedups) {
     std::string rounds;
     for (const double x : s.round_ratios) {
       std::snprintf(line, sizeof line, "%s%.3f", rounds.empty() ? "" : " / ", x);
       rounds += line;
     }
-    std::snprintf(line, sizeof line, "%-13s threads %2d  %9.0f steps/s  ratio %.3f  (rounds: %s)\n", s.name.c_str(),
-                  s.threads, s.median_steps_per_second, s.ratio, rounds.c_str());
+    std::snprintf(line, sizeof line, "%-13s threads %2d  %9.0f steps/s  ratio %.3f  rounds' median %.3f  (rounds: %s)\n",
+                  s.name.c_str(), s.threads, s.median_steps_per_second, s.ratio, s.median_round_ratio, rounds.c_str());
     out += line;
   }
   return out;

@@ -19,6 +19,7 @@
 #include "dilatancy/contact/hertz.hpp"
 #include "dilatancy/contact/hooke.hpp"
 #include "dilatancy/core/error.hpp"
+#include "dilatancy/dynamics/bench.hpp"
 #include "dilatancy/dynamics/half_step_verlet.hpp"
 #include "dilatancy/dynamics/simulation.hpp"
 #include "dilatancy/neighbor/verlet_list.hpp"
@@ -158,6 +159,34 @@ TEST(TeamProbe, RefusesOneThreadAndFewerGrainsThanThreads) {
   EXPECT_EQ(refusal(1, 4000), "bench --team: 1 threads: expected 2 to 64");
   EXPECT_EQ(refusal(65, 4000), "bench --team: 65 threads: expected 2 to 64");
   EXPECT_EQ(refusal(3, 2), "bench --team: a pass over 2 grains: expected 3 to 100000000");
+}
+
+// bench --threads 1,2: the ratio of the median rates, and the median of the rounds' own ratios,
+// which differ when the host's speed changes between rounds (exact arithmetic on these values).
+TEST(BenchSpeedups, RatioOfMediansAndMedianOfTheRoundsRatios) {
+  std::vector<dilatancy::dynamics::BenchResult> results;
+  const auto add = [&](int threads, std::int64_t round, double rate) {
+    dilatancy::dynamics::BenchResult r;
+    r.name = "case";
+    r.threads = threads;
+    r.round = round;
+    r.steps_per_second = rate;
+    results.push_back(r);
+  };
+  // One thread at 100, 200, 400 (a slow, a middle and a fast spell), two at 150, 320, 600.
+  add(1, 0, 100.0), add(2, 0, 150.0);
+  add(1, 1, 200.0), add(2, 1, 320.0);
+  add(1, 2, 400.0), add(2, 2, 600.0);
+  const auto speedups = dilatancy::dynamics::bench_speedups(results);
+  ASSERT_EQ(speedups.size(), 2u);
+  EXPECT_EQ(speedups[0].threads, 1);
+  EXPECT_EQ(speedups[0].ratio, 1.0);
+  EXPECT_EQ(speedups[0].median_round_ratio, 1.0);
+  EXPECT_EQ(speedups[1].threads, 2);
+  EXPECT_EQ(speedups[1].median_steps_per_second, 320.0);
+  EXPECT_EQ(speedups[1].ratio, 1.6);                     // 320 / 200
+  EXPECT_EQ(speedups[1].round_ratios, (std::vector<double>{1.5, 1.6, 1.5}));
+  EXPECT_EQ(speedups[1].median_round_ratio, 1.5);        // of 1.5, 1.6, 1.5
 }
 
 TEST(Threads, ShearedDenseSceneIsBitwiseTheSameOnOneTwoAndThreeThreads) {

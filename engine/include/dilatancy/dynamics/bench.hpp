@@ -124,6 +124,10 @@ struct BenchSpeedup {
   double median_steps_per_second = 0.0;
   double ratio = 1.0;                 // median / median of the first thread count
   std::vector<double> round_ratios;   // steps/s / steps/s of the first count, round by round
+  /// The median of round_ratios: each is two timings next to each other, so on a host whose
+  /// cores change speed by spells it measures the code better than `ratio` does
+  /// (docs/performance.md, "Session 12").
+  double median_round_ratio = 1.0;
 };
 [[nodiscard]] std::vector<BenchSpeedup> bench_speedups(const std::vector<BenchResult>& results);
 
@@ -133,7 +137,7 @@ struct BenchSpeedup {
 /// "neighbor_rebuild", "integration", "observables", "other"}, "prepared_file",
 /// "prepared_reused", "round", "tiles", "memory_baseline_bytes", "memory_peak_bytes",
 /// "bytes_per_grain"}, …], "speedups": [{"name", "threads", "median_steps_per_second",
-/// "ratio", "round_ratios"}, …]}, the fractions of the timed wall time summing to 1.
+/// "ratio", "round_ratios", "median_round_ratio"}, …]}, the fractions of the timed wall time summing to 1.
 [[nodiscard]] std::string bench_json(const std::vector<BenchResult>& results);
 /// The same as a table, one line per case, with the breakdown in percent.
 [[nodiscard]] std::string bench_table(const std::vector<BenchResult>& results);
