@@ -76,7 +76,9 @@ commands:
   bench --team [--grains G] [--threads T] [--json]
         what handing work between cores costs here: a cache line's round trip, an empty
         team run of T threads (default 2), a kick-drift pass over G grains (default 4000)
-        on one thread and on the team (docs/performance.md, "Session 9")
+        on one thread and on the team (docs/performance.md, "Session 9"), and each core's
+        speed over a second, all at once: how often one runs slow while another runs fast
+        (docs/performance.md, "Session 12")
   damping-study [--json] [--quick] [--out DIR] [--set ...]
         damping-dominated scenes (gamma' = 2e4, 1e5): ARKODE IMEX (damping implicit, GMRES)
         against the half-step Verlet sub-stepped, error against cost; writes

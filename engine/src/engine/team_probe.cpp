@@ -128,6 +128,70 @@ class SharedArrays {
 
 }  // namespace
 
+void probe_core_speeds(TeamProbe& p, std::size_t threads, double seconds) {
+  struct Slice {
+    double start_s, us;
+  };
+  constexpr std::size_t kGrains = 4000;  // the paper scene's: one pass ≈ 4-7 µs here
+  constexpr int kPassesPerSlice = 4;
+  std::vector<std::vector<Slice>> slices(threads);
+  const auto start = clock::now();
+  const auto end = start + std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(seconds));
+  std::atomic<std::size_t> ready{0};
+  const auto probe = [&](std::size_t t) {
+    MemberArrays arrays(kGrains);
+    std::vector<Slice>& mine = slices[t];
+    mine.reserve(static_cast<std::size_t>(seconds * 4e5));
+    ready.fetch_add(1);
+    while (ready.load() < threads) {
+    }
+    for (auto t0 = clock::now(); t0 < end; t0 = clock::now()) {
+      for (int k = 0; k < kPassesPerSlice; ++k) arrays.kick_drift(1e-4);
+      const auto t1 = clock::now();
+      mine.push_back({std::chrono::duration<double>(t0 - start).count(), std::chrono::duration<double, std::micro>(t1 - t0).count()});
+    }
+  };
+  std::vector<std::thread> others;
+  for (std::size_t t = 1; t < threads; ++t) others.emplace_back(probe, t);
+  probe(0);
+  for (auto& o : others) o.join();
+
+  p.spell_probe_seconds = seconds;
+  p.cores.assign(threads, {});
+  const std::size_t bins = static_cast<std::size_t>(seconds / TeamProbe::kSpellBinSeconds) + 1;
+  std::vector<std::vector<int>> fast_in_bin(threads, std::vector<int>(bins, -1));  // -1: no slice
+  for (std::size_t t = 0; t < threads; ++t) {
+    std::vector<double> us;
+    for (const Slice& s : slices[t]) us.push_back(s.us);
+    if (us.empty()) continue;
+    std::sort(us.begin(), us.end());
+    const auto at = [&](double f) { return us[std::min(us.size() - 1, static_cast<std::size_t>(f * static_cast<double>(us.size())))]; };
+    TeamProbe::CoreSpeed& c = p.cores[t];
+    c.p10_us = at(0.1);
+    c.p50_us = at(0.5);
+    c.p90_us = at(0.9);
+    const double slow = TeamProbe::kSlowSlice * c.p10_us;
+    c.slow_share = static_cast<double>(us.end() - std::upper_bound(us.begin(), us.end(), slow)) / static_cast<double>(us.size());
+    std::vector<std::vector<double>> in_bin(bins);
+    for (const Slice& s : slices[t])
+      in_bin[std::min(bins - 1, static_cast<std::size_t>(s.start_s / TeamProbe::kSpellBinSeconds))].push_back(s.us);
+    for (std::size_t b = 0; b < bins; ++b)
+      if (!in_bin[b].empty()) fast_in_bin[t][b] = median(in_bin[b]) <= slow ? 1 : 0;
+  }
+  std::size_t counted = 0, all_fast = 0, mixed = 0;
+  for (std::size_t b = 0; b < bins; ++b) {
+    std::size_t fast = 0, seen = 0;
+    for (std::size_t t = 0; t < threads; ++t)
+      if (fast_in_bin[t][b] >= 0) ++seen, fast += static_cast<std::size_t>(fast_in_bin[t][b]);
+    if (seen < threads) continue;  // a thread had no slice there (descheduled)
+    ++counted;
+    all_fast += fast == threads;
+    mixed += fast > 0 && fast < threads;
+  }
+  p.bins_all_fast = counted ? static_cast<double>(all_fast) / static_cast<double>(counted) : 0.0;
+  p.bins_mixed = counted ? static_cast<double>(mixed) / static_cast<double>(counted) : 0.0;
+}
+
 TeamProbe probe_team(std::size_t threads, std::size_t grains) {
   if (threads < 2 || threads > ThreadTeam::kMaxSize)
     throw core::ConfigError("bench --team: " + std::to_string(threads) + " threads: expected 2 to " +
@@ -163,6 +227,7 @@ TeamProbe probe_team(std::size_t threads, std::size_t grains) {
   p.pass_one_thread_us = median(one);
   p.pass_team_us = median(team_pass);
   p.pass_team_shared_us = median(shared_pass);
+  probe_core_speeds(p, threads, 1.0);
   return p;
 }
 
@@ -173,6 +238,28 @@ std::string round_trip_range(const TeamProbe& p) {
   char text[64];
   std::snprintf(text, sizeof text, "  (rounds %.0f to %.0f)", p.line_round_trip_min_ns, p.line_round_trip_max_ns);
   return text;
+}
+}  // namespace
+
+namespace {
+/// The spell probe's lines: per thread its slices, then the bins.
+std::string spells_text(const TeamProbe& p) {
+  char text[256];
+  std::snprintf(text, sizeof text,
+                "# each core's speed: %zu threads at once, %.1f s of 4-pass slices over 4000 grains each\n", p.cores.size(),
+                p.spell_probe_seconds);
+  std::string out = text;
+  for (std::size_t t = 0; t < p.cores.size(); ++t) {
+    const TeamProbe::CoreSpeed& c = p.cores[t];
+    std::snprintf(text, sizeof text,
+                  "thread %zu: slice %.1f / %.1f / %.1f us (10th / 50th / 90th percentile); %.0f%% of slices slow (> %.1fx the 10th)\n",
+                  t, c.p10_us, c.p50_us, c.p90_us, 100.0 * c.slow_share, TeamProbe::kSlowSlice);
+    out += text;
+  }
+  std::snprintf(text, sizeof text,
+                "%.0f ms bins: every thread fast %.0f%%, some fast and some slow %.0f%% (a team waits for the slow one)\n",
+                1e3 * TeamProbe::kSpellBinSeconds, 100.0 * p.bins_all_fast, 100.0 * p.bins_mixed);
+  return out + text;
 }
 }  // namespace
 
@@ -196,7 +283,7 @@ std::string team_probe_text(const TeamProbe& p) {
          line("kick-drift pass over " + std::to_string(p.grains) + " grains, 1 thread", "%8.2f us", p.pass_one_thread_us) +
          "\n" + line("the same on the team, a block a member", "%8.2f us", p.pass_team_us) + speedup(p.pass_team_us) +
          "\n" + line("the same, in the engine's [x | y] arrays", "%8.2f us", p.pass_team_shared_us) +
-         speedup(p.pass_team_shared_us) + "\n";
+         speedup(p.pass_team_shared_us) + "\n" + spells_text(p);
 }
 
 std::string team_probe_json(const TeamProbe& p) {
@@ -206,7 +293,12 @@ std::string team_probe_json(const TeamProbe& p) {
       .field("line_round_trip_min_ns", p.line_round_trip_min_ns).field("line_round_trip_max_ns", p.line_round_trip_max_ns).field("empty_run_us", p.empty_run_us);
   j.field("pass_one_thread_us", p.pass_one_thread_us).field("pass_team_us", p.pass_team_us);
   j.field("pass_speedup", p.pass_one_thread_us / p.pass_team_us).field("pass_team_shared_us", p.pass_team_shared_us);
-  j.field("pass_shared_speedup", p.pass_one_thread_us / p.pass_team_shared_us).end_object();
+  j.field("pass_shared_speedup", p.pass_one_thread_us / p.pass_team_shared_us);
+  j.field("spell_probe_seconds", p.spell_probe_seconds).key("cores").begin_array();
+  for (const TeamProbe::CoreSpeed& c : p.cores)
+    j.begin_object().field("slice_p10_us", c.p10_us).field("slice_p50_us", c.p50_us).field("slice_p90_us", c.p90_us)
+        .field("slow_share", c.slow_share).end_object();
+  j.end_array().field("bins_all_fast", p.bins_all_fast).field("bins_mixed", p.bins_mixed).end_object();
   return j.str();
 }
 

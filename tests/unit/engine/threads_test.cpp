@@ -161,6 +161,24 @@ TEST(TeamProbe, RefusesOneThreadAndFewerGrainsThanThreads) {
   EXPECT_EQ(refusal(3, 2), "bench --team: a pass over 2 grains: expected 3 to 100000000");
 }
 
+// bench --team's spell probe: what it reports is consistent, whatever the host's speed.
+TEST(TeamProbe, CoreSpeedsAreOrderedSharesOfTheirSlicesAndBins) {
+  dilatancy::parallel::TeamProbe p;
+  dilatancy::parallel::probe_core_speeds(p, 2, 0.05);
+  ASSERT_EQ(p.cores.size(), 2u);
+  EXPECT_EQ(p.spell_probe_seconds, 0.05);
+  for (const auto& c : p.cores) {
+    EXPECT_GT(c.p10_us, 0.0);
+    EXPECT_LE(c.p10_us, c.p50_us);
+    EXPECT_LE(c.p50_us, c.p90_us);
+    EXPECT_GE(c.slow_share, 0.0);
+    EXPECT_LE(c.slow_share, 0.9);  // slow means slower than the 10th percentile, so 90 % at most
+  }
+  EXPECT_GE(p.bins_all_fast, 0.0);
+  EXPECT_GE(p.bins_mixed, 0.0);
+  EXPECT_LE(p.bins_all_fast + p.bins_mixed, 1.0);
+}
+
 // bench --threads 1,2: the ratio of the median rates, and the median of the rounds' own ratios,
 // which differ when the host's speed changes between rounds (exact arithmetic on these values).
 TEST(BenchSpeedups, RatioOfMediansAndMedianOfTheRoundsRatios) {
