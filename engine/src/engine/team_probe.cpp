@@ -129,10 +129,15 @@ class SharedArrays {
 }  // namespace
 
 void probe_core_speeds(TeamProbe& p, std::size_t threads, double seconds) {
+  if (threads < 1 || threads > ThreadTeam::kMaxSize)
+    throw core::ConfigError("core speed probe: " + std::to_string(threads) + " threads: expected 1 to " +
+                            std::to_string(ThreadTeam::kMaxSize));
+  if (!(seconds > 0.0 && seconds <= 60.0))
+    throw core::ConfigError("core speed probe: " + core::format_double(seconds) + " s: expected more than 0 and at most 60");
   struct Slice {
     double start_s, us;
   };
-  constexpr std::size_t kGrains = 4000;  // the paper scene's: one pass ≈ 4-7 µs here
+  constexpr std::size_t kGrains = 4000;  // the paper scene's: one pass ≈ 3.3 µs fast, ≈ 6 µs slow here
   constexpr int kPassesPerSlice = 4;
   std::vector<std::vector<Slice>> slices(threads);
   const auto start = clock::now();
@@ -239,9 +244,7 @@ std::string round_trip_range(const TeamProbe& p) {
   std::snprintf(text, sizeof text, "  (rounds %.0f to %.0f)", p.line_round_trip_min_ns, p.line_round_trip_max_ns);
   return text;
 }
-}  // namespace
 
-namespace {
 /// The spell probe's lines: per thread its slices, then the bins.
 std::string spells_text(const TeamProbe& p) {
   char text[256];

@@ -177,6 +177,8 @@ TEST(TeamProbe, CoreSpeedsAreOrderedSharesOfTheirSlicesAndBins) {
   EXPECT_GE(p.bins_all_fast, 0.0);
   EXPECT_GE(p.bins_mixed, 0.0);
   EXPECT_LE(p.bins_all_fast + p.bins_mixed, 1.0);
+  EXPECT_THROW(dilatancy::parallel::probe_core_speeds(p, 0, 0.05), dilatancy::core::ConfigError);
+  EXPECT_THROW(dilatancy::parallel::probe_core_speeds(p, 2, 0.0), dilatancy::core::ConfigError);
 }
 
 // bench --threads 1,2: the ratio of the median rates, and the median of the rounds' own ratios,
