@@ -25,6 +25,7 @@
 #include "dilatancy/neighbor/verlet_list.hpp"
 #include "dilatancy/parallel/team_probe.hpp"
 #include "dilatancy/parallel/thread_team.hpp"
+#include "dilatancy/parallel/timed_shares.hpp"
 #include "layer_fixture.hpp"
 
 namespace {
@@ -207,6 +208,81 @@ TEST(BenchSpeedups, RatioOfMediansAndMedianOfTheRoundsRatios) {
   EXPECT_EQ(speedups[1].ratio, 1.6);                     // 320 / 200
   EXPECT_EQ(speedups[1].round_ratios, (std::vector<double>{1.5, 1.6, 1.5}));
   EXPECT_EQ(speedups[1].median_round_ratio, 1.5);        // of 1.5, 1.6, 1.5
+}
+
+// ---------------------------------------------------------------------------------------------
+// The force cut following the members' measured times (timed_shares.hpp).
+
+using dilatancy::parallel::MemberTiming;
+
+// A team whose members' cores run at different speeds: member t takes cost[t] seconds per unit
+// of work. Each list life times kTimedEvaluations evaluations of the cut's shares; the next cut
+// follows them.
+std::vector<MemberTiming> timed(const std::vector<double>& shares, const std::vector<double>& cost) {
+  std::vector<MemberTiming> m(shares.size());
+  for (std::size_t t = 0; t < shares.size(); ++t) {
+    const double work = 1000.0 * shares[t];
+    m[t] = {work, dilatancy::parallel::kTimedEvaluations * work * cost[t], dilatancy::parallel::kTimedEvaluations};
+  }
+  return m;
+}
+
+TEST(TimedShares, ACutOnCoresOfDifferentSpeedsConvergesToEqualTimes) {
+  // Two cores, the second 1.75x slower (the host's two modes, docs/performance.md "Session
+  // 12"), and three cores of speeds 1, 1.3, 0.8, from equal shares. Equal times need
+  // s_t proportional to 1 / cost_t; each cut goes half way, so the error halves each time and
+  // 60 cuts bring it to round-off (2^-60): 1e-12 is far above that and far below any real
+  // imbalance.
+  for (const std::vector<double>& cost : {std::vector<double>{1.0, 1.75}, std::vector<double>{1.0, 1.3, 0.8}}) {
+    std::vector<double> shares(cost.size(), 1.0 / static_cast<double>(cost.size()));
+    for (int cut = 0; cut < 60; ++cut) ASSERT_TRUE(dilatancy::parallel::follow_timings(shares, timed(shares, cost)));
+    double sum = 0.0;
+    for (const double s : shares) sum += s;
+    EXPECT_NEAR(sum, 1.0, 1e-15);
+    for (std::size_t t = 1; t < cost.size(); ++t)
+      EXPECT_NEAR(shares[t] * cost[t], shares[0] * cost[0], 1e-12) << "member " << t << " of " << cost.size();
+  }
+  // The first cut goes half way from the old share to the one that equalises the times.
+  std::vector<double> shares{0.5, 0.5};
+  ASSERT_TRUE(dilatancy::parallel::follow_timings(shares, timed(shares, {1.0, 1.75})));
+  const double target = 1.75 / 2.75;  // member 0's share at equal times
+  EXPECT_NEAR(shares[0], 0.5 * 0.5 + 0.5 * target, 1e-15);
+  EXPECT_NEAR(shares[1], 1.0 - shares[0], 1e-15);
+}
+
+TEST(TimedShares, EqualTimesKeepTheSharesAndASlowCoreKeepsItsFloor) {
+  std::vector<double> shares{0.6, 0.4};
+  // Member 0's core 1.5x faster: under (0.6, 0.4) both took the same time, nothing to follow.
+  ASSERT_TRUE(dilatancy::parallel::follow_timings(shares, timed(shares, {1.0, 1.5})));
+  EXPECT_NEAR(shares[0], 0.6, 1e-15);
+  // A member 1000x slower (descheduled through its whole list life) is not left without work:
+  // its share stays above kShareFloor of an equal share (0.125 before the shares are scaled back
+  // to a sum of 1, so about 0.117 at the fixed point).
+  shares = {0.5, 0.5};
+  for (int cut = 0; cut < 60; ++cut) ASSERT_TRUE(dilatancy::parallel::follow_timings(shares, timed(shares, {1.0, 1000.0})));
+  EXPECT_GT(shares[1], 0.9 * dilatancy::parallel::kShareFloor / 2.0);
+  EXPECT_LT(shares[1], dilatancy::parallel::kShareFloor / 2.0);
+  EXPECT_NEAR(shares[0] + shares[1], 1.0, 1e-15);
+}
+
+TEST(TimedShares, ACutTimedTooBrieflyOrWithoutWorkIsNotFollowed) {
+  const std::vector<double> before{0.7, 0.3};
+  std::vector<double> shares = before;
+  auto members = timed(shares, {1.0, 3.0});
+  members[1].evaluations = dilatancy::parallel::kTimedEvaluations - 1;
+  EXPECT_FALSE(dilatancy::parallel::follow_timings(shares, members));
+  members = timed(shares, {1.0, 3.0});
+  members[0].busy_seconds = 0.0;
+  EXPECT_FALSE(dilatancy::parallel::follow_timings(shares, members));
+  members = timed(shares, {1.0, 3.0});
+  members[1].modeled_work = 0.0;
+  EXPECT_FALSE(dilatancy::parallel::follow_timings(shares, members));
+  members = timed(shares, {1.0, 3.0});
+  members[1].busy_seconds = std::nan("");
+  EXPECT_FALSE(dilatancy::parallel::follow_timings(shares, members));
+  members.pop_back();
+  EXPECT_FALSE(dilatancy::parallel::follow_timings(shares, members));
+  EXPECT_EQ(shares, before);
 }
 
 TEST(Threads, ShearedDenseSceneIsBitwiseTheSameOnOneTwoAndThreeThreads) {

@@ -52,6 +52,7 @@
 #include "dilatancy/dynamics/scene_geometry.hpp"
 #include "dilatancy/neighbor/verlet_list.hpp"
 #include "dilatancy/parallel/thread_team.hpp"
+#include "dilatancy/parallel/timed_shares.hpp"
 #include "dilatancy/state/state.hpp"
 
 namespace dilatancy::dynamics {
@@ -138,8 +139,8 @@ class GranularSystem {
         const auto start = std::chrono::steady_clock::now();
         add_member(q, v, g, sp.cut[t], sp.cut[t + 1], m.first.data(), m.second.data(), m.first.size());
         if (after != nullptr) after(context, t, sp.cut[t], sp.cut[t + 1]);
-        m.busy_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-        ++m.evaluations;
+        m.timing.busy_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        ++m.timing.evaluations;
       });
       last_shared_ = sp.shared;
     }
@@ -447,9 +448,7 @@ class GranularSystem {
     std::vector<std::uint32_t> first, second;
     std::vector<double> work;       // per dissipation block: the work of this member's share of the pairs
     std::size_t shared = 0;         // its pairs whose other grain is another member's, counted once
-    double modeled_work = 0.0;      // the work of its blocks under the current cut
-    double busy_seconds = 0.0;      // wall time of its evaluations under the current cut
-    std::size_t evaluations = 0;
+    parallel::MemberTiming timing;  // its blocks' work, and its evaluations, under the current cut
   };
 
   /// The cut of the grains into the team's members, valid for one list build.
@@ -460,6 +459,7 @@ class GranularSystem {
     std::vector<double> work;           // per dissipation block: the work of its grains' pairs
     std::vector<std::uint8_t> owner;    // per dissipation block: its member
     std::vector<double> share;          // per member: the fraction of the total work it gets
+    std::vector<parallel::MemberTiming> timing;  // per member: follow_timings' input (scratch)
     std::vector<Member> member;
     std::size_t shared = 0;             // listed pairs in two members' lists
   };
@@ -474,36 +474,14 @@ class GranularSystem {
   /// first evaluation after each list build; it changes little in a list's life. A wall pair
   /// costs 1 + kTouchingCost. Only the speed depends on these: any cut gives the same bits.
   static constexpr double kTouchingCost = 2.5;
-  /// Evaluations a cut must have been timed over before the next cut follows the timings.
-  static constexpr std::size_t kTimedEvaluations = 8;
-
-  /// The model above is wrong by a few per cent, and not the same way for every scene, and a
-  /// member's core may run slower than another's (a shared host): in the measurements of
-  /// docs/performance.md ("Session 11") the worker's block took 5-20 % longer than the
-  /// caller's. So each cut gives member t the share s_t of the modelled work that equalises
-  /// the members' measured times under the previous cut: its time per unit of work was
-  /// r_t = busy_t / work_t, so s_t ∝ 1 / r_t, taken half way from the old share (the rate
-  /// belongs to the region as much as to the member, so a full step could overshoot). The
-  /// timings decide only who does what, never the bits.
+  /// Each new cut follows the members' measured times under the previous one (timed_shares.hpp).
   void rebalance_shares() const {
     Split& sp = split_;
     const std::size_t members = sp.member.size();
     if (sp.share.size() != members) sp.share.assign(members, 1.0 / static_cast<double>(members));
-    const auto speed = [](const Member& m) { return m.modeled_work / m.busy_seconds; };  // work per second
-    double sum = 0.0;
-    for (const Member& m : sp.member) {
-      if (m.evaluations < kTimedEvaluations || m.busy_seconds <= 0.0 || m.modeled_work <= 0.0) return;
-      sum += speed(m);
-    }
-    // No member below a quarter of an equal share: a descheduled member's one slow spell must
-    // not leave it without grains (and the team's chunks without work to steal).
-    const double floor = 0.25 / static_cast<double>(members);
-    double total = 0.0;
-    for (std::size_t t = 0; t < members; ++t) {
-      sp.share[t] = std::max(floor, 0.5 * sp.share[t] + 0.5 * speed(sp.member[t]) / sum);
-      total += sp.share[t];
-    }
-    for (double& x : sp.share) x /= total;
+    sp.timing.resize(members);
+    for (std::size_t t = 0; t < members; ++t) sp.timing[t] = sp.member[t].timing;
+    parallel::follow_timings(sp.share, sp.timing);
   }
 
   /// Member t's share of the work count: the pairs [k_t, k_{t+1}) of equal ranges, each counted
@@ -582,12 +560,8 @@ class GranularSystem {
       sp.owner[b] = static_cast<std::uint8_t>(t);
       before += sp.work[b];
     }
-    for (Member& m : sp.member) {  // the new cut's clock starts
-      m.modeled_work = 0.0;
-      m.busy_seconds = 0.0;
-      m.evaluations = 0;
-    }
-    for (std::size_t b = 0; b < n_blocks; ++b) sp.member[sp.owner[b]].modeled_work += sp.work[b];
+    for (Member& m : sp.member) m.timing = {};  // the new cut's clock starts
+    for (std::size_t b = 0; b < n_blocks; ++b) sp.member[sp.owner[b]].timing.modeled_work += sp.work[b];
     team_->run(members, [&](std::size_t u) { fill_member_pairs(u); });
     sp.shared = 0;
     for (const Member& m : sp.member) sp.shared += m.shared;
