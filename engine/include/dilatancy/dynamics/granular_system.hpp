@@ -37,6 +37,7 @@
 /// This needs the compiler not to contract a·b + c into an FMA in one path and not in the
 /// other; the build passes -ffp-contract=off.
 #include <algorithm>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <cstddef>
@@ -163,81 +164,94 @@ class GranularSystem {
   /// damping_power = damping·v_n. The sink is taken and returned by value, so that what it
   /// keeps (a partial sum) can live in registers: through a reference it might alias a.
   ///
-  /// Two passes per block of kBlock listed pairs: the first computes every pair's separation
-  /// and appends it to a stack buffer, advancing the buffer's end only for a touching pair
-  /// (no branch: about half the listed pairs touch, at random, which a branch predictor cannot
-  /// learn); the second computes the forces of the touching ones, in list order. The same
-  /// operations on the same values as one loop with a `continue`: the same bits.
+  /// Two passes per block of kBlock listed pairs. The first computes every pair's separation
+  /// into the block's arrays and a touching flag per pair, with no branch on the flag (about
+  /// half the listed pairs touch, at random, which a branch predictor cannot learn) and no store
+  /// whose address waits on it. The second walks the flags' set bits, 64 pairs a word, two
+  /// touching pairs at a time: their r and unit normals from one sqrtpd and one divpd (SSE2,
+  /// baseline x86-64; the divider is what the force loop waits on), then their forces, in list
+  /// order. The packed operations round each lane as the scalar ones do and the build does not
+  /// contract to FMA, so these are the operations and the bits of one loop with a `continue`.
   template <class Sink>
   Sink for_each_grain_contact(const Views& g, const std::uint32_t* first, const std::uint32_t* second,
                               std::size_t begin, std::size_t end, Sink sink) const {
     const scene::Box box = geometry_.box;  // a copy: the sink's stores cannot alias Lx
     const double* radius = g.radius;
     constexpr std::size_t kBlock = 256;
-    Touching touching[kBlock];
+    alignas(16) double sep_x[kBlock], sep_y[kBlock], sep_r2[kBlock];
+    alignas(16) std::uint8_t touches[kBlock];
     for (std::size_t block = begin; block < end; block += kBlock) {
-      const std::size_t block_end = std::min(end, block + kBlock);
-      std::size_t count = 0;
-      for (std::size_t k = block; k < block_end; ++k) {
-        const std::uint32_t i = first[k], j = second[k];
+      const std::size_t listed = std::min(end, block + kBlock) - block;
+      for (std::size_t c = 0; c < listed; ++c) {
+        const std::uint32_t i = first[block + c], j = second[block + c];
         const double dx = box.dx(g.p.x[i], g.p.x[j]), dy = g.p.y[i] - g.p.y[j];
         const double reach = radius[i] + radius[j];
         const double r2 = dx * dx + dy * dy;
-        touching[count] = {static_cast<std::uint32_t>(k), dx, dy, r2};
-        count += !(r2 >= reach * reach);  // NaN counts as touching, as the loop's `continue` did
+        sep_x[c] = dx;
+        sep_y[c] = dy;
+        sep_r2[c] = r2;
+        touches[c] = !(r2 >= reach * reach);  // NaN counts as touching, as the loop's `continue` did
       }
-      to_normals(touching, count);
-      for (std::size_t c = 0; c < count; ++c) {
-        const Touching& t = touching[c];
-        const std::uint32_t i = first[t.k], j = second[t.k];
+      std::fill(touches + listed, touches + (listed + 63) / 64 * 64, std::uint8_t{0});
+      // The force of touching pair c of the block, given its unit normal and r.
+      const auto contact = [&](std::size_t c, double nx, double ny, double r) {
+        const std::uint32_t i = first[block + c], j = second[block + c];
         const double reach = radius[i] + radius[j];
-        const double r = t.r2, nx = t.dx, ny = t.dy;  // after to_normals
         const double v_n = (g.w.x[i] - g.w.x[j]) * nx + (g.w.y[i] - g.w.y[j]) * ny;
         const contact::NormalForce f = law_.force({reach - r, v_n, radius[i] * radius[j] / reach});
         const double F = f.elastic + f.damping;
         const double damping_power = f.damping * v_n;
         sink(i, j, F * nx, F * ny, damping_power);
+      };
+      for (std::size_t word = 0; word < listed; word += 64) {
+        std::uint64_t bits = touch_bits(touches + word);
+        while (bits != 0) {
+          const std::size_t a = word + static_cast<std::size_t>(std::countr_zero(bits));
+          bits &= bits - 1;
+          if (bits == 0) {  // the word's last touching pair, alone
+            const double r = std::sqrt(sep_r2[a]);
+            const double inverse = 1.0 / r;
+            contact(a, sep_x[a] * inverse, sep_y[a] * inverse, r);
+            break;
+          }
+          const std::size_t b = word + static_cast<std::size_t>(std::countr_zero(bits));
+          bits &= bits - 1;
+#if defined(__SSE2__)
+          const __m128d r = _mm_sqrt_pd(_mm_set_pd(sep_r2[b], sep_r2[a]));
+          const __m128d inverse = _mm_div_pd(_mm_set1_pd(1.0), r);
+          const __m128d nx = _mm_mul_pd(_mm_set_pd(sep_x[b], sep_x[a]), inverse);
+          const __m128d ny = _mm_mul_pd(_mm_set_pd(sep_y[b], sep_y[a]), inverse);
+          contact(a, _mm_cvtsd_f64(nx), _mm_cvtsd_f64(ny), _mm_cvtsd_f64(r));
+          contact(b, _mm_cvtsd_f64(_mm_unpackhi_pd(nx, nx)), _mm_cvtsd_f64(_mm_unpackhi_pd(ny, ny)),
+                  _mm_cvtsd_f64(_mm_unpackhi_pd(r, r)));
+#else
+          for (const std::size_t c : {a, b}) {
+            const double r = std::sqrt(sep_r2[c]);
+            const double inverse = 1.0 / r;
+            contact(c, sep_x[c] * inverse, sep_y[c] * inverse, r);
+          }
+#endif
+        }
       }
     }
     return sink;
   }
 
-  /// A touching pair k of the force loop's first pass: its separation (dx, dy) and r², which
-  /// to_normals turns into the unit normal (nx, ny) and r in place.
-  struct Touching {
-    std::uint32_t k;
-    double dx, dy, r2;
-  };
-  static_assert(offsetof(Touching, dy) == offsetof(Touching, dx) + sizeof(double),
-                "to_normals loads (dx, dy) as one pair of doubles");
-
-  /// r = sqrt(r²), then (nx, ny) = (dx, dy) · (1 / r), for the first count entries. Two pairs at
-  /// a time with SSE2 (baseline x86-64): one sqrtpd for both r and one divpd for both 1 / r, in
-  /// place of two sqrtsd and four divsd: the divider is what the force loop waits on. The
-  /// packed operations round each lane as the scalar ones do, so the bits do not depend on the
-  /// pairing (the scalar tail does the same operations).
-  static void to_normals(Touching* touching, std::size_t count) noexcept {
-    std::size_t c = 0;
+  /// Bit b of the result is set when flags[b] (0 or 1) is, for the 64 flags from `flags`.
+  static std::uint64_t touch_bits(const std::uint8_t* flags) noexcept {
 #if defined(__SSE2__)
-    for (; c + 2 <= count; c += 2) {
-      Touching& a = touching[c];
-      Touching& b = touching[c + 1];
-      const __m128d r = _mm_sqrt_pd(_mm_set_pd(b.r2, a.r2));
-      const __m128d inverse = _mm_div_pd(_mm_set1_pd(1.0), r);
-      _mm_storeu_pd(&a.dx, _mm_mul_pd(_mm_loadu_pd(&a.dx), _mm_unpacklo_pd(inverse, inverse)));
-      _mm_storeu_pd(&b.dx, _mm_mul_pd(_mm_loadu_pd(&b.dx), _mm_unpackhi_pd(inverse, inverse)));
-      _mm_storel_pd(&a.r2, r);
-      _mm_storeh_pd(&b.r2, r);
+    std::uint64_t bits = 0;
+    for (int q = 0; q < 4; ++q) {
+      const __m128i f = _mm_loadu_si128(reinterpret_cast<const __m128i*>(flags + 16 * q));
+      const auto set = static_cast<std::uint32_t>(_mm_movemask_epi8(_mm_slli_epi16(f, 7)));
+      bits |= static_cast<std::uint64_t>(set) << (16 * q);
     }
+    return bits;
+#else
+    std::uint64_t bits = 0;
+    for (int b = 0; b < 64; ++b) bits |= static_cast<std::uint64_t>(flags[b]) << b;
+    return bits;
 #endif
-    for (; c < count; ++c) {
-      Touching& t = touching[c];
-      const double r = std::sqrt(t.r2);
-      const double inverse = 1.0 / r;
-      t.dx *= inverse;
-      t.dy *= inverse;
-      t.r2 = r;
-    }
   }
 
   /// The bottom row, disks at (x_w, 0) at rest, then the piston row, disks at (x_w + X, Y)
