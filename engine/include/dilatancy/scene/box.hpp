@@ -20,18 +20,21 @@ struct Box {
   /// Lx/2 ≤ |d| ≤ 2Lx), so it is computed without libm, as a select: the grain pairs (positions wrapped at each list rebuild) never leave that
   /// range, only the piston's (X = U·t is never wrapped) reach the libm call.
   [[nodiscard]] double dx(double x_i, double x_j) const noexcept {
+    // Both bounds before the first branch: a loop over pairs then computes them once, not
+    // once a pair on the likely path.
+    const double half = 0.5 * Lx, far = 1.5 * Lx;
     const double d = x_i - x_j;
     const double size = std::abs(d);
-    if (size < 1.5 * Lx) [[likely]]
-      return near_image(d, size);
+    if (size < far) [[likely]]
+      return near_image(d, size, half);
     return std::remainder(d, Lx);
   }
 
  private:
   /// remainder(d, Lx) for |d| < 3Lx/2: sign(d)·(|d| − Lx), both operations exact, which also
   /// gives remainder's zero its sign (that of d) at |d| = Lx.
-  [[nodiscard]] double near_image(double d, double size) const noexcept {
-    return size > 0.5 * Lx ? (size - Lx) * std::copysign(1.0, d) : d;
+  [[nodiscard]] double near_image(double d, double size, double half) const noexcept {
+    return size > half ? (size - Lx) * std::copysign(1.0, d) : d;
   }
 
  public:
