@@ -16,6 +16,7 @@
 #include "dilatancy/core/error.hpp"
 #include "dilatancy/neighbor/all_pairs.hpp"
 #include "dilatancy/neighbor/cell_list.hpp"
+#include "dilatancy/neighbor/touch_flags.hpp"
 #include "dilatancy/neighbor/verlet_list.hpp"
 #include "dilatancy/scene/box.hpp"
 #include "dilatancy/scene/walls.hpp"
@@ -93,6 +94,27 @@ TEST(Box, DisplacementIsBitwiseTheIeeeRemainderWithoutCallingIt) {
       ASSERT_EQ(std::memcmp(&want, &got, sizeof want), 0) << "Lx " << Lx << ", d " << x << ": " << got << " vs " << want;
     }
   }
+}
+
+TEST(TouchFlags, SetFlagsAreVisitedInOrderAndNothingPastTheCount) {
+  // Random 0/1 flags, for counts that end inside a word, on a word's edge and in a later word;
+  // the bytes past the count are set to 1 first, so a walk that read them would visit them.
+  std::mt19937_64 rng(5);
+  for (const std::size_t count : {std::size_t{0}, std::size_t{1}, std::size_t{63}, std::size_t{64},
+                                  std::size_t{65}, std::size_t{200}, std::size_t{256}}) {
+    std::vector<std::uint8_t> flags(256, 1);
+    std::vector<std::size_t> want;
+    for (std::size_t c = 0; c < count; ++c) {
+      flags[c] = static_cast<std::uint8_t>(rng() & 1u);
+      if (flags[c] != 0) want.push_back(c);
+    }
+    std::vector<std::size_t> got;
+    dilatancy::neighbor::for_each_flagged(flags.data(), count, [&](std::size_t c) { got.push_back(c); });
+    EXPECT_EQ(got, want) << "count " << count;
+  }
+  std::vector<std::uint8_t> word(64, 0);
+  word[0] = word[17] = word[63] = 1;
+  EXPECT_EQ(dilatancy::neighbor::flag_bits(word.data()), (1ull << 0) | (1ull << 17) | (1ull << 63));
 }
 
 TEST(Box, WrapLandsInTheHalfOpenPeriod) {

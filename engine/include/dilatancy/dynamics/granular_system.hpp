@@ -51,6 +51,7 @@
 
 #include "dilatancy/contact/contact.hpp"
 #include "dilatancy/dynamics/scene_geometry.hpp"
+#include "dilatancy/neighbor/touch_flags.hpp"
 #include "dilatancy/neighbor/verlet_list.hpp"
 #include "dilatancy/parallel/thread_team.hpp"
 #include "dilatancy/parallel/timed_shares.hpp"
@@ -167,7 +168,7 @@ class GranularSystem {
   /// Two passes per block of kBlock listed pairs. The first computes every pair's separation
   /// into the block's arrays and a touching flag per pair, with no branch on the flag (about
   /// half the listed pairs touch, at random, which a branch predictor cannot learn) and no store
-  /// whose address waits on it. The second walks the flags' set bits, 64 pairs a word, two
+  /// whose address waits on it. The second walks the flags' set bits (touch_flags.hpp), two
   /// touching pairs at a time: their r and unit normals from one sqrtpd and one divpd (SSE2,
   /// baseline x86-64; the divider is what the force loop waits on), then their forces, in list
   /// order. The packed operations round each lane as the scalar ones do and the build does not
@@ -178,6 +179,7 @@ class GranularSystem {
     const scene::Box box = geometry_.box;  // a copy: the sink's stores cannot alias Lx
     const double* radius = g.radius;
     constexpr std::size_t kBlock = 256;
+    static_assert(kBlock % neighbor::kFlagWord == 0, "clear_flag_tail zeroes up to a whole word");
     alignas(16) double sep_x[kBlock], sep_y[kBlock], sep_r2[kBlock];
     alignas(16) std::uint8_t touches[kBlock];
     for (std::size_t block = begin; block < end; block += kBlock) {
@@ -192,7 +194,7 @@ class GranularSystem {
         sep_r2[c] = r2;
         touches[c] = !(r2 >= reach * reach);  // NaN counts as touching, as the loop's `continue` did
       }
-      std::fill(touches + listed, touches + (listed + 63) / 64 * 64, std::uint8_t{0});
+      neighbor::clear_flag_tail(touches, listed);
       // The force of touching pair c of the block, given its unit normal and r.
       const auto contact = [&](std::size_t c, double nx, double ny, double r) {
         const std::uint32_t i = first[block + c], j = second[block + c];
@@ -203,8 +205,8 @@ class GranularSystem {
         const double damping_power = f.damping * v_n;
         sink(i, j, F * nx, F * ny, damping_power);
       };
-      for (std::size_t word = 0; word < listed; word += 64) {
-        std::uint64_t bits = touch_bits(touches + word);
+      for (std::size_t word = 0; word < listed; word += neighbor::kFlagWord) {
+        std::uint64_t bits = neighbor::flag_bits(touches + word);
         while (bits != 0) {
           const std::size_t a = word + static_cast<std::size_t>(std::countr_zero(bits));
           bits &= bits - 1;
@@ -235,23 +237,6 @@ class GranularSystem {
       }
     }
     return sink;
-  }
-
-  /// Bit b of the result is set when flags[b] (0 or 1) is, for the 64 flags from `flags`.
-  static std::uint64_t touch_bits(const std::uint8_t* flags) noexcept {
-#if defined(__SSE2__)
-    std::uint64_t bits = 0;
-    for (int q = 0; q < 4; ++q) {
-      const __m128i f = _mm_loadu_si128(reinterpret_cast<const __m128i*>(flags + 16 * q));
-      const auto set = static_cast<std::uint32_t>(_mm_movemask_epi8(_mm_slli_epi16(f, 7)));
-      bits |= static_cast<std::uint64_t>(set) << (16 * q);
-    }
-    return bits;
-#else
-    std::uint64_t bits = 0;
-    for (int b = 0; b < 64; ++b) bits |= static_cast<std::uint64_t>(flags[b]) << b;
-    return bits;
-#endif
   }
 
   /// The bottom row, disks at (x_w, 0) at rest, then the piston row, disks at (x_w + X, Y)
@@ -480,8 +465,9 @@ class GranularSystem {
 
   /// Pair costs, in units of the first pass over one listed pair: a touching pair costs
   /// kTouchingCost more (its force, in the second pass; 2.5 balanced two threads' times at
-  /// N = 4000 best of 1.5, 2.5, 3.5, where the instruction counts alone, 36 per listed and 55 per
-  /// touching pair, would say 1.5). The touching fraction is far from uniform in the sheared
+  /// N = 4000 best of 1.5, 2.5, 3.5 with session 5's loop, whose instruction counts alone, 36 per
+  /// listed and 55 per touching pair, would have said 1.5; the loop has changed since, and the
+  /// timed cut, timed_shares.hpp, corrects the model for whatever loop runs). The touching fraction is far from uniform in the sheared
   /// layer: about 0.75 in the dense bottom and below 0.1 in the dilated, gas-like top next to
   /// the piston (measured, N = 4000, U = 14), so a cut by pair count would leave the bottom's
   /// member with twice the top's work. Which pairs touch is taken from the positions of the

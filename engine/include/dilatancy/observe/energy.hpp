@@ -5,9 +5,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 
 #include "dilatancy/contact/contact.hpp"
 #include "dilatancy/dynamics/scene_geometry.hpp"
+#include "dilatancy/neighbor/touch_flags.hpp"
 #include "dilatancy/neighbor/verlet_list.hpp"
 
 namespace dilatancy::observe {
@@ -40,10 +42,9 @@ template <contact::NormalLaw Law>
   e.kinetic = 0.5 * s.grains.mass * v2;
   e.gravitational = s.grains.mass * s.g * y_sum;
 
-  auto add = [&](std::size_t i, double dx, double dy, double R_i, double R_j) {
+  // A touching pair (r² below the reach², or NaN) of grain i.
+  const auto add_touching = [&](std::size_t i, double r2, double R_i, double R_j) {
     const double reach = R_i + R_j;
-    const double r2 = dx * dx + dy * dy;
-    if (r2 >= reach * reach) return;
     const double xi = reach - std::sqrt(r2);
     // The elastic energy does not depend on v_n.
     e.elastic += law.energy({xi, 0.0, R_i * R_j / reach});
@@ -54,10 +55,33 @@ template <contact::NormalLaw Law>
       e.max_overlap_grain = i;
     }
   };
+  auto add = [&](std::size_t i, double dx, double dy, double R_i, double R_j) {
+    const double reach = R_i + R_j;
+    const double r2 = dx * dx + dy * dy;
+    if (r2 >= reach * reach) return;
+    add_touching(i, r2, R_i, R_j);
+  };
+  // The grain pairs in blocks, as the force loop takes them: r² and a touching flag for every
+  // listed pair, then the touching ones in list order (touch_flags.hpp), the same sums as
+  // `add` pair by pair without its unpredictable branch.
   const auto& gg = neighbors.grain_pairs();
-  for (std::size_t k = 0; k < gg.size(); ++k) {
-    const auto i = gg.first[k], j = gg.second[k];
-    add(i, s.box.dx(p.x[i], p.x[j]), p.y[i] - p.y[j], radius[i], radius[j]);
+  constexpr std::size_t kBlock = 256;
+  static_assert(kBlock % neighbor::kFlagWord == 0, "for_each_flagged zeroes up to a whole word");
+  double r2s[kBlock];
+  std::uint8_t touches[kBlock];
+  for (std::size_t block = 0; block < gg.size(); block += kBlock) {
+    const std::size_t listed = std::min(gg.size(), block + kBlock) - block;
+    for (std::size_t c = 0; c < listed; ++c) {
+      const auto i = gg.first[block + c], j = gg.second[block + c];
+      const double dx = s.box.dx(p.x[i], p.x[j]), dy = p.y[i] - p.y[j];
+      const double reach = radius[i] + radius[j];
+      r2s[c] = dx * dx + dy * dy;
+      touches[c] = !(r2s[c] >= reach * reach);
+    }
+    neighbor::for_each_flagged(touches, listed, [&](std::size_t c) {
+      const auto i = gg.first[block + c], j = gg.second[block + c];
+      add_touching(i, r2s[c], radius[i], radius[j]);
+    });
   }
   const auto& bottom = neighbors.bottom_pairs();
   for (std::size_t k = 0; k < bottom.size(); ++k) {
