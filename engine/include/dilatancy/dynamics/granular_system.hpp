@@ -37,11 +37,12 @@
 /// This needs the compiler not to contract a·b + c into an FMA in one path and not in the
 /// other; the build passes -ffp-contract=off.
 #include <algorithm>
-#include <bit>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <span>
 #include <utility>
 #include <vector>
 
@@ -179,7 +180,7 @@ class GranularSystem {
     const scene::Box box = geometry_.box;  // a copy: the sink's stores cannot alias Lx
     const double* radius = g.radius;
     constexpr std::size_t kBlock = 256;
-    static_assert(kBlock % neighbor::kFlagWord == 0, "clear_flag_tail zeroes up to a whole word");
+    static_assert(kBlock % neighbor::kFlagWord == 0, "the flag walk zeroes up to a whole word");
     alignas(16) double sep_x[kBlock], sep_y[kBlock], sep_r2[kBlock];
     alignas(16) std::uint8_t touches[kBlock];
     for (std::size_t block = begin; block < end; block += kBlock) {
@@ -194,7 +195,6 @@ class GranularSystem {
         sep_r2[c] = r2;
         touches[c] = !(r2 >= reach * reach);  // NaN counts as touching, as the loop's `continue` did
       }
-      neighbor::clear_flag_tail(touches, listed);
       // The force of touching pair c of the block, given its unit normal and r.
       const auto contact = [&](std::size_t c, double nx, double ny, double r) {
         const std::uint32_t i = first[block + c], j = second[block + c];
@@ -205,36 +205,26 @@ class GranularSystem {
         const double damping_power = f.damping * v_n;
         sink(i, j, F * nx, F * ny, damping_power);
       };
-      for (std::size_t word = 0; word < listed; word += neighbor::kFlagWord) {
-        std::uint64_t bits = neighbor::flag_bits(touches + word);
-        while (bits != 0) {
-          const std::size_t a = word + static_cast<std::size_t>(std::countr_zero(bits));
-          bits &= bits - 1;
-          if (bits == 0) {  // the word's last touching pair, alone
-            const double r = std::sqrt(sep_r2[a]);
-            const double inverse = 1.0 / r;
-            contact(a, sep_x[a] * inverse, sep_y[a] * inverse, r);
-            break;
-          }
-          const std::size_t b = word + static_cast<std::size_t>(std::countr_zero(bits));
-          bits &= bits - 1;
+      const auto alone = [&](std::size_t c) {
+        const double r = std::sqrt(sep_r2[c]);
+        const double inverse = 1.0 / r;
+        contact(c, sep_x[c] * inverse, sep_y[c] * inverse, r);
+      };
+      const auto both = [&](std::size_t a, std::size_t b) {
 #if defined(__SSE2__)
-          const __m128d r = _mm_sqrt_pd(_mm_set_pd(sep_r2[b], sep_r2[a]));
-          const __m128d inverse = _mm_div_pd(_mm_set1_pd(1.0), r);
-          const __m128d nx = _mm_mul_pd(_mm_set_pd(sep_x[b], sep_x[a]), inverse);
-          const __m128d ny = _mm_mul_pd(_mm_set_pd(sep_y[b], sep_y[a]), inverse);
-          contact(a, _mm_cvtsd_f64(nx), _mm_cvtsd_f64(ny), _mm_cvtsd_f64(r));
-          contact(b, _mm_cvtsd_f64(_mm_unpackhi_pd(nx, nx)), _mm_cvtsd_f64(_mm_unpackhi_pd(ny, ny)),
-                  _mm_cvtsd_f64(_mm_unpackhi_pd(r, r)));
+        const __m128d r = _mm_sqrt_pd(_mm_set_pd(sep_r2[b], sep_r2[a]));
+        const __m128d inverse = _mm_div_pd(_mm_set1_pd(1.0), r);
+        const __m128d nx = _mm_mul_pd(_mm_set_pd(sep_x[b], sep_x[a]), inverse);
+        const __m128d ny = _mm_mul_pd(_mm_set_pd(sep_y[b], sep_y[a]), inverse);
+        contact(a, _mm_cvtsd_f64(nx), _mm_cvtsd_f64(ny), _mm_cvtsd_f64(r));
+        contact(b, _mm_cvtsd_f64(_mm_unpackhi_pd(nx, nx)), _mm_cvtsd_f64(_mm_unpackhi_pd(ny, ny)),
+                _mm_cvtsd_f64(_mm_unpackhi_pd(r, r)));
 #else
-          for (const std::size_t c : {a, b}) {
-            const double r = std::sqrt(sep_r2[c]);
-            const double inverse = 1.0 / r;
-            contact(c, sep_x[c] * inverse, sep_y[c] * inverse, r);
-          }
+        alone(a);
+        alone(b);
 #endif
-        }
-      }
+      };
+      neighbor::for_each_flagged_two(touches, listed, both, alone);
     }
     return sink;
   }
@@ -458,7 +448,6 @@ class GranularSystem {
     std::vector<double> work;           // per dissipation block: the work of its grains' pairs
     std::vector<std::uint8_t> owner;    // per dissipation block: its member
     std::vector<double> share;          // per member: the fraction of the total work it gets
-    std::vector<parallel::MemberTiming> timing;  // per member: follow_timings' input (scratch)
     std::vector<Member> member;
     std::size_t shared = 0;             // listed pairs in two members' lists
   };
@@ -467,10 +456,10 @@ class GranularSystem {
   /// kTouchingCost more (its force, in the second pass; 2.5 balanced two threads' times at
   /// N = 4000 best of 1.5, 2.5, 3.5 with session 5's loop, whose instruction counts alone, 36 per
   /// listed and 55 per touching pair, would have said 1.5; the loop has changed since, and the
-  /// timed cut, timed_shares.hpp, corrects the model for whatever loop runs). The touching fraction is far from uniform in the sheared
-  /// layer: about 0.75 in the dense bottom and below 0.1 in the dilated, gas-like top next to
-  /// the piston (measured, N = 4000, U = 14), so a cut by pair count would leave the bottom's
-  /// member with twice the top's work. Which pairs touch is taken from the positions of the
+  /// timed cut, timed_shares.hpp, corrects the model for whatever loop runs). The touching
+  /// fraction is far from uniform in the sheared layer: about 0.75 in the dense bottom and below
+  /// 0.1 in the dilated, gas-like top next to the piston (measured, N = 4000, U = 14), so a cut
+  /// by pair count would leave the bottom's member with twice the top's work. Which pairs touch is taken from the positions of the
   /// first evaluation after each list build; it changes little in a list's life. A wall pair
   /// costs 1 + kTouchingCost. Only the speed depends on these: any cut gives the same bits.
   static constexpr double kTouchingCost = 2.5;
@@ -479,9 +468,10 @@ class GranularSystem {
     Split& sp = split_;
     const std::size_t members = sp.member.size();
     if (sp.share.size() != members) sp.share.assign(members, 1.0 / static_cast<double>(members));
-    sp.timing.resize(members);
-    for (std::size_t t = 0; t < members; ++t) sp.timing[t] = sp.member[t].timing;
-    parallel::follow_timings(sp.share, sp.timing);
+    // The members' timings side by side (each Member has a cache line of its own).
+    std::array<parallel::MemberTiming, parallel::ThreadTeam::kMaxSize> timing;
+    for (std::size_t t = 0; t < members; ++t) timing[t] = sp.member[t].timing;
+    parallel::follow_timings(sp.share, std::span(timing.data(), members));
   }
 
   /// Member t's share of the work count: the pairs [k_t, k_{t+1}) of equal ranges, each counted

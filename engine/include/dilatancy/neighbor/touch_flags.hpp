@@ -51,4 +51,26 @@ void for_each_flagged(std::uint8_t* flags, std::size_t count, Visit&& visit) {
       visit(word + static_cast<std::size_t>(std::countr_zero(bits)));
 }
 
+/// The same visits, two at a time: two(a, b) for consecutive set flags a < b of one word, and
+/// one(a) for a word's last set flag when its count is odd. Still in increasing c: for work
+/// made on two pairs at once (the force loop's packed square root and division). Always
+/// inlined: as a call (GCC 12 made one) the force loop ran 3 % slower.
+template <class Two, class One>
+[[gnu::always_inline]] inline void for_each_flagged_two(std::uint8_t* flags, std::size_t count, Two&& two, One&& one) {
+  clear_flag_tail(flags, count);
+  for (std::size_t word = 0; word < count; word += kFlagWord) {
+    std::uint64_t bits = flag_bits(flags + word);
+    while (bits != 0) {
+      const std::size_t a = word + static_cast<std::size_t>(std::countr_zero(bits));
+      bits &= bits - 1;
+      if (bits == 0) {
+        one(a);
+        break;
+      }
+      two(a, word + static_cast<std::size_t>(std::countr_zero(bits)));
+      bits &= bits - 1;
+    }
+  }
+}
+
 }  // namespace dilatancy::neighbor
