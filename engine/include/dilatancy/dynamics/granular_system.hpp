@@ -459,9 +459,10 @@ class GranularSystem {
   /// timed cut, timed_shares.hpp, corrects the model for whatever loop runs). The touching
   /// fraction is far from uniform in the sheared layer: about 0.75 in the dense bottom and below
   /// 0.1 in the dilated, gas-like top next to the piston (measured, N = 4000, U = 14), so a cut
-  /// by pair count would leave the bottom's member with twice the top's work. Which pairs touch is taken from the positions of the
-  /// first evaluation after each list build; it changes little in a list's life. A wall pair
-  /// costs 1 + kTouchingCost. Only the speed depends on these: any cut gives the same bits.
+  /// by pair count would leave the bottom's member with twice the top's work. Which pairs touch
+  /// is taken from the positions of the first evaluation after each list build; it changes
+  /// little in a list's life. A wall pair costs 1 + kTouchingCost. Only the speed depends on
+  /// these: any cut gives the same bits.
   static constexpr double kTouchingCost = 2.5;
   /// Each new cut follows the members' measured times under the previous one (timed_shares.hpp).
   void rebalance_shares() const {
