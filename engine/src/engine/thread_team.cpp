@@ -15,6 +15,17 @@ inline void cpu_relax() noexcept {
 #endif
 }
 
+constexpr unsigned kPausePolls = 4096;  // ~10 µs of pause before the first yield
+
+/// One poll's wait: a pause for the first kPausePolls polls, then a yield of the core.
+inline void pause_or_yield(unsigned polls) noexcept {
+  if (polls < kPausePolls) {
+    cpu_relax();
+  } else {
+    std::this_thread::yield();
+  }
+}
+
 /// Returns once done(word) holds: spins for up to kSpinSeconds, then sleeps on the word.
 /// Every writer of the word calls notify_all after its store, so a sleeper always wakes.
 /// The spin yields the core after the first few microseconds: on a machine with more runnable
@@ -22,16 +33,11 @@ inline void cpu_relax() noexcept {
 template <class Done>
 void wait_until(const std::atomic<std::uint32_t>& word, Done done) {
   using clock = std::chrono::steady_clock;
-  constexpr unsigned kPausePolls = 4096;  // ~10 µs of pause before the first yield
   const auto deadline = clock::now() + std::chrono::duration_cast<clock::duration>(
                                            std::chrono::duration<double>(ThreadTeam::kSpinSeconds));
   for (unsigned polls = 1;; ++polls) {
     if (done(word.load(std::memory_order_acquire))) return;
-    if (polls < kPausePolls) {
-      cpu_relax();
-    } else {
-      std::this_thread::yield();
-    }
+    pause_or_yield(polls);
     if (polls % 256 == 0 && clock::now() > deadline) break;  // the clock read is ~25 ns
   }
   for (;;) {
@@ -46,6 +52,10 @@ constexpr std::uint64_t claim_word(std::uint32_t generation, std::uint64_t chunk
 }
 
 }  // namespace
+
+void ChunkMark::wait(std::uint64_t run) const noexcept {
+  for (unsigned polls = 1; !is_set(run); ++polls) pause_or_yield(polls);
+}
 
 ThreadTeam::ThreadTeam(std::size_t size) : size_(size) {
   if (size < 1 || size > kMaxSize)

@@ -344,6 +344,41 @@ TEST(Threads, FewerGrainBlocksThanThreadsIsBitwiseTheSame) {
   }
 }
 
+TEST(Threads, AMemberWhosePairsReachPastTheNextBlockMakesThoseGrainsFirst) {
+  // 200 grains (2 rows of 100), 3 threads: blocks of 64 grains are shorter than a row, so the
+  // first member's pairs reach past the second member's block into the third's. In the force
+  // run every block is drifted in the chunk of the lowest member that reads it, before that
+  // member's mark (granular_system.hpp, Split::drifter): here the first member makes grains
+  // of the third member's block, which must wait for it. Drifting them where they are owned,
+  // or after the mark, gives other bits (or a race that ThreadSanitizer reports).
+  const Scene sc = compressed_sheared_layer(7, 2, 100, {.v_max = 2.0});
+  const dilatancy::contact::Hooke law{2e5, 10.0};
+  using System = dilatancy::dynamics::GranularSystem<dilatancy::contact::Hooke>;
+  const Outcome one = run<dilatancy::contact::Hooke, HalfStep>(sc, law, 1, 300, 0.0);
+  EXPECT_GT(one.account[2], 0.0);
+  Simulation<dilatancy::contact::Hooke, HalfStep> sim(sc.geometry, law, 1e-4, 0.1, sc.q, sc.v);
+  sim.set_threads(3);
+  sim.set_sort_every(0);
+  int reached = 0;  // steps where a member made grains past its neighbour's block
+  for (int k = 0; k < 300; ++k) {
+    sim.step();
+    const auto& cut = sim.system().grain_cut();
+    const auto& drifter = sim.system().block_drifters();
+    ASSERT_EQ(drifter.size(), (cut.back() + System::kDissipationBlock - 1) / System::kDissipationBlock);
+    bool past = false;
+    for (std::size_t b = 0; b < drifter.size(); ++b) {
+      std::size_t owner = 0;
+      while (cut[owner + 1] <= b * System::kDissipationBlock) ++owner;
+      EXPECT_LE(drifter[b], owner) << "block " << b << " is made above its owner";
+      past = past || static_cast<std::size_t>(drifter[b]) + 1 < owner;
+    }
+    reached += past ? 1 : 0;
+  }
+  EXPECT_GT(reached, 0) << "the cut never let a member's pairs reach past the next block";
+  EXPECT_TRUE(same_bits(one.q, sim.positions())) << "positions differ";
+  EXPECT_TRUE(same_bits(one.v, sim.velocities())) << "velocities differ";
+}
+
 TEST(Threads, StalenessCheckCutIntoBlocksAnswersAsOnOneThread) {
   // The check's first pass runs per index block on a team (verlet_list.cpp) and ORs the
   // answers. One grain moved just past or just short of the limit (0.49 skin: skin/2 less the

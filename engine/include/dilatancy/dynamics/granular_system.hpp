@@ -28,6 +28,9 @@
 ///   - then its grains' wall pairs, each force kept in a per-pair slot too, and the last pass
 ///     (mass, gravity, drag) over its block; its dissipation blocks are its own grains';
 ///   - the calling thread then sums the slots and the blocks in order, and the piston's entries.
+/// With the stepper's hooks (evaluate_then) the same run also makes the state it reads (the
+/// kick-drift: each grain in the chunk of the lowest member that reads it, the grains higher
+/// members read first, then a mark they wait for) and the closing kick of each member's grains.
 /// With the grains in cell order (integrator.sort_every, on by default) an index block is a
 /// slab of the layer, and only the pairs across a slab's edge are computed twice (at N = 4000
 /// on two threads, 98 of 10,589 listed pairs). The cut only decides who does what, never the
@@ -42,6 +45,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <utility>
 #include <vector>
@@ -80,7 +84,7 @@ class GranularSystem {
 
   void operator()(const state::Coords& q, const state::Coords& v, state::Coords& a,
                   double /*t*/) const {
-    evaluate(q, v, a, nullptr, nullptr);
+    evaluate(q, v, a, nullptr, nullptr, nullptr, nullptr);
   }
 
   /// Work for each member's chunk of a team evaluation, given the member and its grains
@@ -90,12 +94,26 @@ class GranularSystem {
   /// another member's a.
   using AfterMember = void (*)(void* context, std::size_t member, std::size_t begin, std::size_t end) noexcept;
 
+  /// Work for each member's chunk before its forces, given grains [begin, end) and whether the
+  /// state's entries after the grains' (the piston's) come with them: the stepper's kick-drift,
+  /// which makes the q and v this evaluation reads (HalfStepVerlet). It may read a, which the
+  /// evaluation then overwrites.
+  using BeforeMember = void (*)(void* context, std::size_t begin, std::size_t end, bool rest) noexcept;
+
   /// On a team of more than one: the evaluation, with after(context, member, its grains) in each
   /// member's chunk, and true. Otherwise false, and nothing is evaluated.
+  ///
+  /// With `before`, q and v are made in the same run: every grain goes through before() once,
+  /// in the chunk of the lowest member that reads its block (its owner or one whose pairs reach
+  /// it, Split::drifter), and each member then waits for the lower members' marks before it
+  /// reads or writes anything of the evaluation. A member's mark is set once it has made what
+  /// the higher members read; the piston's entries are member 0's. One team run a step instead
+  /// of two: a chunk waits only for earlier chunks, as the team requires.
   bool evaluate_then(const state::Coords& q, const state::Coords& v, state::Coords& a, double /*t*/,
-                     AfterMember after, void* context) const {
+                     AfterMember after, void* context, BeforeMember before = nullptr,
+                     void* before_context = nullptr) const {
     if (team_ == nullptr || team_->size() == 1) return false;
-    evaluate(q, v, a, after, context);
+    evaluate(q, v, a, after, context, before, before_context);
     return true;
   }
 
@@ -112,6 +130,14 @@ class GranularSystem {
   /// one more), as cut at the last list build: the team's element-wise passes may follow it.
   [[nodiscard]] const std::vector<std::uint32_t>& grain_cut() const noexcept { return split_.cut; }
 
+  /// Per block of kDissipationBlock grains, the member whose chunk makes it in a force run with
+  /// a BeforeMember (Split::drifter), as cut at the last list build: for tests that must know a
+  /// member made grains of a block beyond its neighbour's.
+  [[nodiscard]] const std::vector<std::uint8_t>& block_drifters() const noexcept { return split_.drifter; }
+  /// Grains per block of the grain-pair dissipation sum and of the cuts: a member's block is a
+  /// whole number of them (but the last member's), so each block's partial sum is one member's.
+  static constexpr std::uint32_t kDissipationBlock = 64;
+
   /// Totals of the last evaluation.
   [[nodiscard]] const ForceTotals& last_totals() const noexcept { return last_; }
   /// When on, each evaluation copies its output (for the checkpoint after the next step).
@@ -124,7 +150,7 @@ class GranularSystem {
  private:
   /// The evaluation, with after() in each member's chunk when on a team and given.
   void evaluate(const state::Coords& q, const state::Coords& v, state::Coords& a, AfterMember after,
-                void* context) const {
+                void* context, BeforeMember before, void* before_context) const {
     const SceneGeometry& s = geometry_;
     const std::size_t n = s.grain_count();
     const Views g{state::components(q, n), state::components(v, n), state::components(a, n),
@@ -137,12 +163,16 @@ class GranularSystem {
     } else {
       update_split(g, n);
       Split& sp = split_;
+      const std::uint64_t run = ++sp.runs;
       team_->run(sp.members, [&](std::size_t t) noexcept {
         Member& m = sp.member[t];
         const auto start = std::chrono::steady_clock::now();
+        // The time spent waiting for lower members is theirs, not this member's work.
+        const double waited = before != nullptr ? make_member_state(t, run, before, before_context) : 0.0;
         add_member(q, v, g, sp.cut[t], sp.cut[t + 1], m.first.data(), m.second.data(), m.first.size());
         if (after != nullptr) after(context, t, sp.cut[t], sp.cut[t + 1]);
-        m.timing.busy_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        m.timing.busy_seconds +=
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() - waited;
         ++m.timing.evaluations;
       });
       last_shared_ = sp.shared;
@@ -161,6 +191,24 @@ class GranularSystem {
     const double* radius;
   };
 
+  /// Member t's part of before() (see evaluate_then): first the grains the higher members read,
+  /// its mark, then the rest of its grains; then it waits for the lower members' marks. Returns
+  /// the seconds it waited.
+  double make_member_state(std::size_t t, std::uint64_t run, BeforeMember before, void* context) const noexcept {
+    const Split& sp = split_;
+    const Member& m = sp.member[t];
+    if (t == 0) before(context, 0, 0, true);  // the piston's entries: every member's walls read them
+    for (const auto& [begin, end] : m.drift_first) before(context, begin, end, false);
+    sp.mark[t].set(run);
+    for (const auto& [begin, end] : m.drift_then) before(context, begin, end, false);
+    bool ready = true;
+    for (std::size_t u = 0; u < t; ++u) ready = ready && sp.mark[u].is_set(run);
+    if (ready) return 0.0;
+    const auto start = std::chrono::steady_clock::now();
+    for (std::size_t u = 0; u < t; ++u) sp.mark[u].wait(run);
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+
   /// For every touching pair k in [begin, end), in order, with (i, j) = (first[k], second[k])
   /// grain indices, calls sink(i, j, fx, fy, damping_power): F·n is the force on i (−F·n on j),
   /// damping_power = damping·v_n. The sink is taken and returned by value, so that what it
@@ -175,7 +223,7 @@ class GranularSystem {
   /// order. The packed operations round each lane as the scalar ones do and the build does not
   /// contract to FMA, so these are the operations and the bits of one loop with a `continue`.
   template <class Sink>
-  Sink for_each_grain_contact(const Views& g, const std::uint32_t* first, const std::uint32_t* second,
+  [[gnu::aligned(64)]] Sink for_each_grain_contact(const Views& g, const std::uint32_t* first, const std::uint32_t* second,
                               std::size_t begin, std::size_t end, Sink sink) const {
     const scene::Box box = geometry_.box;  // a copy: the sink's stores cannot alias Lx
     const double* radius = g.radius;
@@ -327,9 +375,6 @@ class GranularSystem {
     return (part[0] + part[1]) + (part[2] + part[3]);
   }
 
-  /// Grains per block of the grain-pair dissipation sum: a member's block is a whole number
-  /// of them (but the last member's), so each block's partial sum is one member's.
-  static constexpr std::uint32_t kDissipationBlock = 64;
   /// The partial sums sit one cache line apart: two members never write one line.
   static constexpr std::size_t kLineDoubles = 8;
 
@@ -437,6 +482,10 @@ class GranularSystem {
     std::vector<std::uint32_t> first, second;
     std::vector<double> work;       // per dissipation block: the work of this member's share of the pairs
     std::size_t shared = 0;         // its pairs whose other grain is another member's, counted once
+    std::vector<std::uint8_t> reads;  // per dissipation block: 1 if its evaluation reads a grain there
+    // The grains its chunk makes in a force run with a BeforeMember (Split::drifter): first
+    // those a higher member reads, then the others.
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> drift_first, drift_then;
     parallel::MemberTiming timing;  // its blocks' work, and its evaluations, under the current cut
   };
 
@@ -450,6 +499,15 @@ class GranularSystem {
     std::vector<double> share;          // per member: the fraction of the total work it gets
     std::vector<Member> member;
     std::size_t shared = 0;             // listed pairs in two members' lists
+    // The state made in the force run (evaluate_then with before): each block is made by the
+    // lowest member that reads a grain of it (its drifter; the owner reads its own, so the
+    // drifter is never above it), in that member's drift_first when a higher member reads it
+    // too, before mark[drifter]. So a member reads only grains it made itself or a lower member
+    // made before the mark it waits for, and the owner zeroes a block's accelerations only
+    // after its drifter has read them.
+    std::vector<std::uint8_t> drifter;
+    std::unique_ptr<parallel::ChunkMark[]> mark;  // one per member
+    std::uint64_t runs = 0;                       // team evaluations so far: the marks' run number
   };
 
   /// Pair costs, in units of the first pass over one listed pair: a touching pair costs
@@ -505,6 +563,9 @@ class GranularSystem {
     m.first.clear();
     m.second.clear();
     m.shared = 0;
+    // Its own grains, and the grains of its pairs (its wall pairs are its own grains').
+    m.reads.assign(owner.size(), 0);
+    for (std::size_t b = 0; b < owner.size(); ++b) m.reads[b] = owner[b] == t;
     for (std::size_t k = 0; k < gg.size(); ++k) {
       const std::uint32_t i = gg.first[k], j = gg.second[k];
       const std::uint8_t oi = owner[i / kDissipationBlock], oj = owner[j / kDissipationBlock];
@@ -512,6 +573,35 @@ class GranularSystem {
       m.first.push_back(i);
       m.second.push_back(j);
       m.shared += (oi == t && oj != t);
+      m.reads[i / kDissipationBlock] = 1;
+      m.reads[j / kDissipationBlock] = 1;
+    }
+  }
+
+  /// Who makes each block's state in the force run (Split::drifter), from the blocks each
+  /// member's evaluation reads, and each member's ranges of grains to make, in order.
+  void cut_drift(std::size_t n) const {
+    Split& sp = split_;
+    const std::size_t members = sp.member.size(), n_blocks = sp.owner.size();
+    for (Member& m : sp.member) {
+      m.drift_first.clear();
+      m.drift_then.clear();
+    }
+    sp.drifter.assign(n_blocks, 0);
+    for (std::size_t b = 0; b < n_blocks; ++b) {
+      std::size_t t = 0;
+      while (t < sp.owner[b] && !sp.member[t].reads[b]) ++t;
+      bool read_above = false;
+      for (std::size_t u = t + 1; u < members; ++u) read_above = read_above || sp.member[u].reads[b];
+      sp.drifter[b] = static_cast<std::uint8_t>(t);
+      auto& ranges = read_above ? sp.member[t].drift_first : sp.member[t].drift_then;
+      const auto begin = static_cast<std::uint32_t>(b * kDissipationBlock);
+      const auto end = static_cast<std::uint32_t>(std::min(n, (b + 1) * kDissipationBlock));
+      if (!ranges.empty() && ranges.back().second == begin) {
+        ranges.back().second = end;
+      } else {
+        ranges.emplace_back(begin, end);
+      }
     }
   }
 
@@ -524,6 +614,7 @@ class GranularSystem {
     if (sp.members != members) {
       sp.member.assign(members, Member{});
       sp.share.clear();
+      sp.mark = std::make_unique<parallel::ChunkMark[]>(members);
     }
     rebalance_shares();
     sp.members = members;
@@ -556,6 +647,7 @@ class GranularSystem {
     team_->run(members, [&](std::size_t u) { fill_member_pairs(u); });
     sp.shared = 0;
     for (const Member& m : sp.member) sp.shared += m.shared;
+    cut_drift(n);
   }
 
   const SceneGeometry& geometry_;

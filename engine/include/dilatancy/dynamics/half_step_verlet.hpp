@@ -29,10 +29,13 @@
 ///
 /// With a system that runs work in its own team chunks (GranularSystem::evaluate_then), the
 /// closing kick of a member's grains is made in the member's force chunk, as soon as their
-/// accelerations are complete: two team runs a step instead of three, and the force cut, which
-/// balances the members' measured times, balances the kick with them. v_half is then kept in
-/// a buffer of its own (a member's kick writes v while another member's forces still read the
-/// half-step velocities); the operations on every element are the same, so are the bits.
+/// accelerations are complete, and the kick-drift before the forces, on the grains the system
+/// gives each chunk (each grain once, in the chunk of the lowest member that reads it, with
+/// marks that order a member's reads after the lower members' drifts): one team run a step
+/// instead of three, and the force cut, which balances the members' measured times, balances
+/// both kicks with them. v_half is then kept in a buffer of its own (a member's kick writes v
+/// while another member's forces still read the half-step velocities); the operations on every
+/// element are the same, so are the bits.
 #include <cstddef>
 #include <concepts>
 #include <cstdint>
@@ -120,30 +123,67 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
     const Sum2 kick(one, one_half * dt);
     typename odeint::unwrap_reference<System>::type& sys = system;
     if (on_team(vout)) {
-      if constexpr (kicks_in_system<decltype(sys), CoorOut, VelocityOut, AccelerationOut>) {
-        // v_half in a buffer of its own, so that a member's closing kick (which writes vout)
-        // cannot change a velocity another member's forces still read.
-        velocity_type& v_half = v_half_.m_v;
-        odeint::adjust_size_by_resizeability(v_half_, vout, typename odeint::is_resizeable<velocity_type>::type());
-        for_each_on_team(nullptr, kick_drift, v_half, vin, ain, qout, qin);
-        ClosingKick<Sum2, VelocityOut, AccelerationOut> closing{this, kick, &vout, &v_half, &aout};
-        if (sys.evaluate_then(qout, std::as_const(v_half), aout, t + dt, &decltype(closing)::chunk, &closing)) {
-          for (std::size_t i = 2 * block_; i < vout.size(); ++i) kick(vout[i], v_half[i], aout[i]);  // the rest
-        } else {
-          sys(qout, std::as_const(v_half), aout, t + dt);
-          for_each_on_team(after_kick_, kick, vout, v_half, aout);
-        }
-        return;
-      }
-      for_each_on_team(nullptr, kick_drift, vout, vin, ain, qout, qin);
-      sys(qout, std::as_const(vout), aout, t + dt);
-      for_each_on_team(after_kick_, kick, vout, vout, aout);
+      do_step_on_team(sys, kick_drift, kick, qin, vin, ain, qout, vout, aout, t, dt);
       return;
     }
     // v_half, then q(t + dt), in one pass over the elements.
-    algebra.for_each5(vout, vin, ain, qout, qin, kick_drift);
+    pass_on_one_thread(algebra, kick_drift, vout, vin, ain, qout, qin);
     sys(qout, std::as_const(vout), aout, t + dt);  // A(q(t+dt), v_half)
-    algebra.for_each3(vout, vout, aout, kick);
+    pass_on_one_thread(algebra, kick, vout, vout, aout);
+  }
+
+  /// op(x_0[i], x_1[i], …) for every element, by the odeint algebra, out of line and at the start
+  /// of a 64-byte line: on the Zen hosts a small hot loop's speed depends on where it sits in
+  /// the code (up to 15 % for the closing kick, docs/performance.md, "Session 15"), and here its
+  /// place does not move with changes elsewhere in the step.
+  template <class Op, class... X>
+  [[gnu::noinline, gnu::aligned(64)]] static void pass_on_one_thread(algebra_type& algebra, const Op& op, X&&... x) {
+    if constexpr (sizeof...(X) == 5) {
+      algebra.for_each5(std::forward<X>(x)..., op);
+    } else {
+      algebra.for_each3(std::forward<X>(x)..., op);
+    }
+  }
+
+  /// do_step's two kicks and the forces on the team (out of line: the one-thread path's loops
+  /// keep their places in the code whatever this path becomes).
+  template <class Sys, class KD, class Sum2, class CoorIn, class VelocityIn, class AccelerationIn, class CoorOut,
+            class VelocityOut, class AccelerationOut>
+  [[gnu::noinline]] void do_step_on_team(Sys& sys, const KD& kick_drift, const Sum2& kick,
+                                         const CoorIn& qin, const VelocityIn& vin, const AccelerationIn& ain,
+                                         CoorOut& qout, VelocityOut& vout, AccelerationOut& aout, time_type t,
+                                         time_type dt) {
+    if constexpr (kicks_in_system<decltype(sys), CoorOut, VelocityOut, AccelerationOut>) {
+      // v_half in a buffer of its own, so that a member's closing kick (which writes vout)
+      // cannot change a velocity another member's forces still read.
+      velocity_type& v_half = v_half_.m_v;
+      odeint::adjust_size_by_resizeability(v_half_, vout, typename odeint::is_resizeable<velocity_type>::type());
+      ClosingKick<Sum2, VelocityOut, AccelerationOut> closing{this, kick, &vout, &v_half, &aout};
+      const auto closing_rest = [&] {
+        for (std::size_t i = 2 * block_; i < vout.size(); ++i) kick(vout[i], v_half[i], aout[i]);
+      };
+      if constexpr (drifts_in_system<decltype(sys), CoorOut, VelocityOut, AccelerationOut>) {
+        // The kick-drift too in the members' chunks: one team run a step.
+        OpeningKickDrift<KD, VelocityIn, AccelerationIn, CoorOut, CoorIn> opening{
+            this, kick_drift, &v_half, &vin, &ain, &qout, &qin};
+        if (sys.evaluate_then(qout, std::as_const(v_half), aout, t + dt, &decltype(closing)::chunk, &closing,
+                              &decltype(opening)::grains, &opening)) {
+          closing_rest();
+          return;
+        }
+      }
+      for_each_on_team(nullptr, kick_drift, v_half, vin, ain, qout, qin);
+      if (sys.evaluate_then(qout, std::as_const(v_half), aout, t + dt, &decltype(closing)::chunk, &closing)) {
+        closing_rest();
+      } else {
+        sys(qout, std::as_const(v_half), aout, t + dt);
+        for_each_on_team(after_kick_, kick, vout, v_half, aout);
+      }
+      return;
+    }
+    for_each_on_team(nullptr, kick_drift, vout, vin, ain, qout, qin);
+    sys(qout, std::as_const(vout), aout, t + dt);
+    for_each_on_team(after_kick_, kick, vout, vout, aout);
   }
 
   /// The element-wise passes on this team from now on (nullptr: the odeint algebra, on the
@@ -187,6 +227,40 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
       requires(Sys& sys, const Q& q, const V& v, A& a, time_type t, void* context) {
         { sys.evaluate_then(q, v, a, t, static_cast<AfterKick>(nullptr), context) } -> std::convertible_to<bool>;
       };
+
+  /// Work a system's chunk does before its forces, on grains [begin, end) and, with rest, on the
+  /// state's entries after the grains' (GranularSystem::BeforeMember).
+  using BeforeForces = void (*)(void* context, std::size_t begin, std::size_t end, bool rest) noexcept;
+  /// A system that also makes the state it reads in its own chunks, before their forces
+  /// (GranularSystem::evaluate_then with a BeforeMember): the kick-drift goes there too.
+  template <class Sys, class Q, class V, class A>
+  static constexpr bool drifts_in_system =
+      requires(Sys& sys, const Q& q, const V& v, A& a, time_type t, void* context) {
+        { sys.evaluate_then(q, v, a, t, static_cast<AfterKick>(nullptr), context,
+                            static_cast<BeforeForces>(nullptr), context) } -> std::convertible_to<bool>;
+      };
+
+  /// The kick-drift v_half = v + ½ a dt, q + v_half dt of grains [begin, end) (their x and y
+  /// blocks) and, with rest, of the entries after them: what for_each_on_team does for a
+  /// chunk, called by the system's chunks on the grains it gives them.
+  template <class Op, class VIn, class AIn, class QOut, class QIn>
+  struct OpeningKickDrift {
+    const HalfStepVerlet* stepper;
+    Op kick_drift;
+    velocity_type* v_half;
+    const VIn* v_in;
+    const AIn* a_in;
+    QOut* q_out;
+    const QIn* q_in;
+    static void grains(void* context, std::size_t begin, std::size_t end, bool rest) noexcept {
+      const auto& self = *static_cast<const OpeningKickDrift*>(context);
+      self.stepper->update_grains(self.kick_drift, begin, end, *self.v_half, *self.v_in, *self.a_in, *self.q_out,
+                                  *self.q_in);
+      if (rest)
+        for (std::size_t i = 2 * self.stepper->block_; i < self.v_half->size(); ++i)
+          self.kick_drift((*self.v_half)[i], (*self.v_in)[i], (*self.a_in)[i], (*self.q_out)[i], (*self.q_in)[i]);
+    }
+  };
 
   /// The closing kick v = v_half + ½ a dt of one chunk's grains (their x and y blocks), then
   /// after_kick: what for_each_on_team does for that chunk, called by the system's chunk.

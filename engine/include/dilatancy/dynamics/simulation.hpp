@@ -116,13 +116,13 @@ struct TimedSystem {
     ++timing->force_evaluations;
   }
   /// The same for System::evaluate_then: on a team the forces' time includes the work made in
-  /// the members' chunks after them (the closing kick).
-  template <class Q, class V, class A, class After>
-  bool evaluate_then(const Q& q, const V& v, A& a, double t, After after, void* context) const
-    requires requires { system->evaluate_then(q, v, a, t, after, context); }
+  /// the members' chunks before and after them (the kick-drift and the closing kick).
+  template <class Q, class V, class A, class... Hooks>
+  bool evaluate_then(const Q& q, const V& v, A& a, double t, Hooks... hooks) const
+    requires requires { system->evaluate_then(q, v, a, t, hooks...); }
   {
     const auto start = StepTiming::clock::now();
-    if (!system->evaluate_then(q, v, a, t, after, context)) return false;
+    if (!system->evaluate_then(q, v, a, t, hooks...)) return false;
     timing->forces += StepTiming::seconds(start, StepTiming::clock::now());
     ++timing->force_evaluations;
     return true;

@@ -48,6 +48,26 @@ namespace dilatancy::parallel {
   return block_of(n, chunks, c);
 }
 
+/// A mark that one chunk of a run sets once part of its work is done, and that later chunks of
+/// the same run wait for: a chunk may wait only for earlier chunks, which have been taken and so
+/// are running or done (ThreadTeam::run), never for a later one. Runs are told apart by a
+/// number the caller counts up (never 0), so a mark needs no reset between runs. Each mark
+/// sits on a cache line of its own: one thread writes it while another polls.
+class alignas(64) ChunkMark {
+ public:
+  /// Release: what the chunk wrote before is visible to a thread whose wait(run) returns.
+  void set(std::uint64_t run) noexcept { run_.store(run, std::memory_order_release); }
+  [[nodiscard]] bool is_set(std::uint64_t run) const noexcept {
+    return run_.load(std::memory_order_acquire) == run;
+  }
+  /// Returns once the mark is set for `run`: spins, and yields the core after the first few
+  /// microseconds (the chunk waited for may be waiting for this core).
+  void wait(std::uint64_t run) const noexcept;
+
+ private:
+  std::atomic<std::uint64_t> run_{0};
+};
+
 class ThreadTeam {
  public:
   /// The largest team, and the most chunks of one run: integrator.threads is validated
