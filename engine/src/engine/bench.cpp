@@ -282,16 +282,24 @@ class BenchRun {
       const std::int64_t step = sim.step_count();
       if (step % sample_every_ != 0) continue;
       const auto start = clock::now();
-      require_finite(sim.positions(), sim.velocities(), n, step);
-      // What ShearRun::sample computes (the values it would append to the file).
-      const observe::Energies e =
-          observe::energies(sim.positions(), sim.velocities(), sim.geometry(), law_, sim.neighbors());
-      const auto& g = sim.geometry();
-      const double Y = g.has_piston() ? sim.positions()[g.piston_y_index()] : 0.0;
+      // What ShearRun::sample computes (the values it would append to the file), with the
+      // profiles on the other thread of a team, as there.
+      // Through a const view, as there.
+      const Sim& state = sim;
+      const auto& g = state.geometry();
+      observe::Energies e;
+      sim.at_once(
+          [&] {
+            require_finite(state.positions(), state.velocities(), n, step);
+            e = observe::energies(state.positions(), state.velocities(), g, law_, state.neighbors());
+          },
+          [&] {
+            if (state.time() >= scene_.run.profile_start) profiles_->add(state.positions(), state.velocities(), g);
+          });
+      const double Y = g.has_piston() ? state.positions()[g.piston_y_index()] : 0.0;
       delta_sum_ += Y - rest_height_;
       residual_ = e.total() - energy0_ - sim.account().net_input();
       last_contacts_ = e.contacts;
-      if (sim.time() >= scene_.run.profile_start) profiles_->add(sim.positions(), sim.velocities(), g);
       observables_seconds_ += seconds_since(start);
       ++samples_;
     }

@@ -356,8 +356,7 @@ class ShearRun {
       header.parameters.push_back({"stability_piston", core::fields_of(report_.piston)});
       header.parameters.push_back({"stability_decision", core::fields_of(report_.decision)});
       sim.rebuild_neighbors();
-      const observe::Energies e0 =
-          observe::energies(sim.positions(), sim.velocities(), sim.geometry(), law_, sim.neighbors());
+      const observe::Energies e0 = energies_of(sim);
       // Before any file exists: a starting state beyond the overlap limit is bad input.
       if (e0.max_overlap > scene_.integrator.max_overlap)
         throw core::ConfigError(
@@ -378,7 +377,7 @@ class ShearRun {
     file->set_summary("profile_start", profile_start);
     const Series series = add_series(*file, geometry.has_piston(), ramp.active());
     if (!checkpoint) {
-      sample(*file, series, sim, energy0, rest_height);
+      sample(*file, series, sim, energies_of(sim), energy0, rest_height);
       snapshot(*file, sim);
     }
 
@@ -406,9 +405,22 @@ class ShearRun {
       sim.step();
       const std::int64_t step = sim.step_count();
       if (step % sample_every == 0 || step == total_steps) {
-        require_finite(sim.positions(), sim.velocities(), n,
-                       [&sim](std::size_t k) { return sim.original_id(k); }, step, sim.time());
-        const double delta = sample(*file, series, sim, energy0, rest_height);
+        // The profiles on the other thread of a team while this one checks the state and sums
+        // the energies: each part in its own order, the same bits on any team.
+        // Through a const view: the non-const accessors would drop the step's look-ahead, and
+        // write while the other part reads.
+        const Simulation<Law, Stepper>& state = sim;
+        observe::Energies e;
+        sim.at_once(
+            [&] {
+              require_finite(state.positions(), state.velocities(), n,
+                             [&state](std::size_t k) { return state.original_id(k); }, step, state.time());
+              e = energies_of(state);
+            },
+            [&] {
+              if (state.time() >= profile_start) profiles.add(state.positions(), state.velocities(), state.geometry());
+            });
+        const double delta = sample(*file, series, sim, e, energy0, rest_height);
         if (step > average_from) window_.push_back(delta);
         if (ramp.active()) {
           const std::size_t k = ramp.plateau_of_step(step - 1);
@@ -417,7 +429,6 @@ class ShearRun {
             ramp_window_plateau_.push_back(static_cast<double>(k));
           }
         }
-        if (sim.time() >= profile_start) profiles.add(sim.positions(), sim.velocities(), sim.geometry());
         if (step % snapshot_every == 0 || step == total_steps) snapshot(*file, sim);
         if (options_.progress) progress_line("shear", sim.time(), delta);
       }
@@ -432,8 +443,7 @@ class ShearRun {
     if (options_.progress) std::fprintf(stderr, "\n");
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
 
-    const observe::Energies e_end =
-        observe::energies(sim.positions(), sim.velocities(), sim.geometry(), law_, sim.neighbors());
+    const observe::Energies e_end = energies_of(sim);
     summary.energy_residual = e_end.total() - energy0 - sim.account().net_input();
     summary.dissipated = sim.account().dissipated_grain_grain + sim.account().dissipated_grain_wall +
                          sim.account().dissipated_drag;
@@ -529,12 +539,16 @@ class ShearRun {
     return s;
   }
 
-  double sample(io::RunFile& f, const Series& s, const Simulation<Law, Stepper>& sim, double energy0,
-                double rest_height) {
+  [[nodiscard]] observe::Energies energies_of(const Simulation<Law, Stepper>& sim) const {
+    return observe::energies(sim.positions(), sim.velocities(), sim.geometry(), law_, sim.neighbors());
+  }
+
+  /// Appends the sample of the state after the last step (its energies e) to the series.
+  double sample(io::RunFile& f, const Series& s, const Simulation<Law, Stepper>& sim, const observe::Energies& e,
+                double energy0, double rest_height) {
     const auto& g = sim.geometry();
     const std::int64_t step = sim.step_count();
     const double t = sim.time();
-    const observe::Energies e = observe::energies(sim.positions(), sim.velocities(), g, law_, sim.neighbors());
     require_overlap_below_limit(e, sim.original_id(e.max_overlap_grain), step, t);
     const ForceTotals& ft = sim.system().last_totals();
     const EnergyAccount& acc = sim.account();

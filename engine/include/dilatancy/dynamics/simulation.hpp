@@ -357,6 +357,27 @@ class Simulation {
   }
   [[nodiscard]] std::size_t threads() const noexcept { return team_ ? team_->size() : 1; }
 
+  /// here() on the calling thread and, on a team, there() on another thread at the same time
+  /// (one team run of two chunks); on one thread one after the other. For the independent parts
+  /// of a sample, which only read the state: each part computes what it computes on one thread,
+  /// in the same order, so the bits do not depend on the team. An exception from either is
+  /// rethrown here once both have finished.
+  template <class Here, class There>
+  void at_once(Here&& here, There&& there) {
+    if (!team_) {
+      here();
+      there();
+      return;
+    }
+    team_->run(2, [&](std::size_t c) {
+      if (c == 0) {
+        here();
+      } else {
+        there();
+      }
+    });
+  }
+
   /// After changing gravity, load, drag, piston motion or velocities outside the stepper.
   void forces_changed() { stepper_.reset(); }
   /// Resume: the stepper's stored acceleration from a checkpoint.

@@ -84,6 +84,9 @@ class ProfileAccumulator {
   static constexpr std::size_t kFields = 5;  // count, Σvx, Σvy, Σv², Σ area
   [[nodiscard]] std::size_t bin_of(double y) const noexcept {
     if (!(y > 0.0)) return 0;
+    // A sample's profiles may run beside its finite check (Simulation::at_once): a non-finite
+    // y must still land in a bin (the run then stops on the check's error).
+    if (!(y < width_ * static_cast<double>(bins_))) return bins_ - 1;
     return std::min(bins_ - 1, static_cast<std::size_t>(y / width_));
   }
   /// Area of the disk (centre height y, radius R) below the line at height h. A line that
