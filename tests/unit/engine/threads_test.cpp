@@ -347,13 +347,12 @@ TEST(Threads, FewerGrainBlocksThanThreadsIsBitwiseTheSame) {
 TEST(Threads, AMemberWhosePairsReachPastTheNextBlockMakesThoseGrainsFirst) {
   // 200 grains (2 rows of 100), 3 threads: blocks of 64 grains are shorter than a row, so the
   // first member's pairs reach past the second member's block into the third's. In the force
-  // run every block is drifted in the chunk of the lowest member that reads it, before that
+  // run every grain is drifted in the chunk of the lowest member that reads it, before that
   // member's mark (granular_system.hpp, Split::drifter): here the first member makes grains
   // of the third member's block, which must wait for it. Drifting them where they are owned,
   // or after the mark, gives other bits (or a race that ThreadSanitizer reports).
   const Scene sc = compressed_sheared_layer(7, 2, 100, {.v_max = 2.0});
   const dilatancy::contact::Hooke law{2e5, 10.0};
-  using System = dilatancy::dynamics::GranularSystem<dilatancy::contact::Hooke>;
   const Outcome one = run<dilatancy::contact::Hooke, HalfStep>(sc, law, 1, 300, 0.0);
   EXPECT_GT(one.account[2], 0.0);
   Simulation<dilatancy::contact::Hooke, HalfStep> sim(sc.geometry, law, 1e-4, 0.1, sc.q, sc.v);
@@ -363,14 +362,13 @@ TEST(Threads, AMemberWhosePairsReachPastTheNextBlockMakesThoseGrainsFirst) {
   for (int k = 0; k < 300; ++k) {
     sim.step();
     const auto& cut = sim.system().grain_cut();
-    const auto& drifter = sim.system().block_drifters();
-    ASSERT_EQ(drifter.size(), (cut.back() + System::kDissipationBlock - 1) / System::kDissipationBlock);
+    const auto& drifter = sim.system().grain_drifters();
+    ASSERT_EQ(drifter.size(), cut.back());
     bool past = false;
-    for (std::size_t b = 0; b < drifter.size(); ++b) {
-      std::size_t owner = 0;
-      while (cut[owner + 1] <= b * System::kDissipationBlock) ++owner;
-      EXPECT_LE(drifter[b], owner) << "block " << b << " is made above its owner";
-      past = past || static_cast<std::size_t>(drifter[b]) + 1 < owner;
+    for (std::size_t i = 0, owner = 0; i < drifter.size(); ++i) {
+      while (cut[owner + 1] <= i) ++owner;
+      EXPECT_LE(drifter[i], owner) << "grain " << i << " is made above its owner";
+      past = past || static_cast<std::size_t>(drifter[i]) + 1 < owner;
     }
     reached += past ? 1 : 0;
   }

@@ -104,8 +104,8 @@ class GranularSystem {
   /// member's chunk, and true. Otherwise false, and nothing is evaluated.
   ///
   /// With `before`, q and v are made in the same run: every grain goes through before() once,
-  /// in the chunk of the lowest member that reads its block (its owner or one whose pairs reach
-  /// it, Split::drifter), and each member then waits for the lower members' marks before it
+  /// in the chunk of the lowest member that reads it (its owner or one whose pairs reach it,
+  /// Split::drifter), and each member then waits for the lower members' marks before it
   /// reads or writes anything of the evaluation. A member's mark is set once it has made what
   /// the higher members read; the piston's entries are member 0's. One team run a step instead
   /// of two: a chunk waits only for earlier chunks, as the team requires.
@@ -130,13 +130,10 @@ class GranularSystem {
   /// one more), as cut at the last list build: the team's element-wise passes may follow it.
   [[nodiscard]] const std::vector<std::uint32_t>& grain_cut() const noexcept { return split_.cut; }
 
-  /// Per block of kDissipationBlock grains, the member whose chunk makes it in a force run with
-  /// a BeforeMember (Split::drifter), as cut at the last list build: for tests that must know a
-  /// member made grains of a block beyond its neighbour's.
-  [[nodiscard]] const std::vector<std::uint8_t>& block_drifters() const noexcept { return split_.drifter; }
-  /// Grains per block of the grain-pair dissipation sum and of the cuts: a member's block is a
-  /// whole number of them (but the last member's), so each block's partial sum is one member's.
-  static constexpr std::uint32_t kDissipationBlock = 64;
+  /// Per grain, the member whose chunk makes it in a force run with a BeforeMember
+  /// (Split::drifter), as cut at the last list build: for tests that must know a member made
+  /// grains of a block beyond its neighbour's.
+  [[nodiscard]] const std::vector<std::uint8_t>& grain_drifters() const noexcept { return split_.drifter; }
 
   /// Totals of the last evaluation.
   [[nodiscard]] const ForceTotals& last_totals() const noexcept { return last_; }
@@ -375,6 +372,9 @@ class GranularSystem {
     return (part[0] + part[1]) + (part[2] + part[3]);
   }
 
+  /// Grains per block of the grain-pair dissipation sum: a member's block is a whole number
+  /// of them (but the last member's), so each block's partial sum is one member's.
+  static constexpr std::uint32_t kDissipationBlock = 64;
   /// The partial sums sit one cache line apart: two members never write one line.
   static constexpr std::size_t kLineDoubles = 8;
 
@@ -482,7 +482,7 @@ class GranularSystem {
     std::vector<std::uint32_t> first, second;
     std::vector<double> work;       // per dissipation block: the work of this member's share of the pairs
     std::size_t shared = 0;         // its pairs whose other grain is another member's, counted once
-    std::vector<std::uint8_t> reads;  // per dissipation block: 1 if its evaluation reads a grain there
+    std::vector<std::uint8_t> reads;  // per grain: 1 if its evaluation reads it
     // The grains its chunk makes in a force run with a BeforeMember (Split::drifter): first
     // those a higher member reads, then the others.
     std::vector<std::pair<std::uint32_t, std::uint32_t>> drift_first, drift_then;
@@ -499,12 +499,14 @@ class GranularSystem {
     std::vector<double> share;          // per member: the fraction of the total work it gets
     std::vector<Member> member;
     std::size_t shared = 0;             // listed pairs in two members' lists
-    // The state made in the force run (evaluate_then with before): each block is made by the
-    // lowest member that reads a grain of it (its drifter; the owner reads its own, so the
-    // drifter is never above it), in that member's drift_first when a higher member reads it
-    // too, before mark[drifter]. So a member reads only grains it made itself or a lower member
-    // made before the mark it waits for, and the owner zeroes a block's accelerations only
-    // after its drifter has read them.
+    // The state made in the force run (evaluate_then with before): each grain is made by the
+    // lowest member that reads it (its drifter; the owner reads its own, so the drifter is
+    // never above it), in that member's drift_first when a higher member reads it too, before
+    // mark[drifter]. So a member reads only grains it made itself or a lower member made before
+    // the mark it waits for, and the owner zeroes a grain's acceleration only after its
+    // drifter has read it. By grain, not by block: where the grains are not in cell order (a
+    // tiled bench layer, periodic in x) a member reads one grain of nearly every block of the
+    // next member's tile, and by blocks it would drift that whole tile.
     std::vector<std::uint8_t> drifter;
     std::unique_ptr<parallel::ChunkMark[]> mark;  // one per member
     std::uint64_t runs = 0;                       // team evaluations so far: the marks' run number
@@ -564,8 +566,8 @@ class GranularSystem {
     m.second.clear();
     m.shared = 0;
     // Its own grains, and the grains of its pairs (its wall pairs are its own grains').
-    m.reads.assign(owner.size(), 0);
-    for (std::size_t b = 0; b < owner.size(); ++b) m.reads[b] = owner[b] == t;
+    m.reads.assign(geometry_.grain_count(), 0);
+    std::fill(m.reads.begin() + split_.cut[t], m.reads.begin() + split_.cut[t + 1], std::uint8_t{1});
     for (std::size_t k = 0; k < gg.size(); ++k) {
       const std::uint32_t i = gg.first[k], j = gg.second[k];
       const std::uint8_t oi = owner[i / kDissipationBlock], oj = owner[j / kDissipationBlock];
@@ -573,34 +575,32 @@ class GranularSystem {
       m.first.push_back(i);
       m.second.push_back(j);
       m.shared += (oi == t && oj != t);
-      m.reads[i / kDissipationBlock] = 1;
-      m.reads[j / kDissipationBlock] = 1;
+      m.reads[i] = 1;
+      m.reads[j] = 1;
     }
   }
 
-  /// Who makes each block's state in the force run (Split::drifter), from the blocks each
+  /// Who makes each grain's state in the force run (Split::drifter), from the grains each
   /// member's evaluation reads, and each member's ranges of grains to make, in order.
   void cut_drift(std::size_t n) const {
     Split& sp = split_;
-    const std::size_t members = sp.member.size(), n_blocks = sp.owner.size();
+    const std::size_t members = sp.member.size();
     for (Member& m : sp.member) {
       m.drift_first.clear();
       m.drift_then.clear();
     }
-    sp.drifter.assign(n_blocks, 0);
-    for (std::size_t b = 0; b < n_blocks; ++b) {
+    sp.drifter.assign(n, 0);
+    for (std::uint32_t i = 0; i < n; ++i) {
       std::size_t t = 0;
-      while (t < sp.owner[b] && !sp.member[t].reads[b]) ++t;
+      while (!sp.member[t].reads[i]) ++t;  // its owner reads it: t stops there at the latest
       bool read_above = false;
-      for (std::size_t u = t + 1; u < members; ++u) read_above = read_above || sp.member[u].reads[b];
-      sp.drifter[b] = static_cast<std::uint8_t>(t);
+      for (std::size_t u = t + 1; u < members; ++u) read_above = read_above || sp.member[u].reads[i];
+      sp.drifter[i] = static_cast<std::uint8_t>(t);
       auto& ranges = read_above ? sp.member[t].drift_first : sp.member[t].drift_then;
-      const auto begin = static_cast<std::uint32_t>(b * kDissipationBlock);
-      const auto end = static_cast<std::uint32_t>(std::min(n, (b + 1) * kDissipationBlock));
-      if (!ranges.empty() && ranges.back().second == begin) {
-        ranges.back().second = end;
+      if (!ranges.empty() && ranges.back().second == i) {
+        ++ranges.back().second;
       } else {
-        ranges.emplace_back(begin, end);
+        ranges.emplace_back(i, i + 1);
       }
     }
   }
