@@ -345,12 +345,12 @@ TEST(Threads, FewerGrainBlocksThanThreadsIsBitwiseTheSame) {
 }
 
 TEST(Threads, AMemberWhosePairsReachPastTheNextBlockMakesThoseGrainsFirst) {
-  // 200 grains (2 rows of 100), 3 threads: blocks of 64 grains are shorter than a row, so the
-  // first member's pairs reach past the second member's block into the third's. In the force
-  // run every grain is drifted in the chunk of the lowest member that reads it, before that
-  // member's mark (granular_system.hpp, Split::drifter): here the first member makes grains
-  // of the third member's block, which must wait for it. Drifting them where they are owned,
-  // or after the mark, gives other bits (or a race that ThreadSanitizer reports).
+  // 200 grains (2 rows of 100), 3 threads: blocks of 64 grains are shorter than a row, so the first
+  // member's pairs reach past the second member's block into the third's. In the force run every
+  // grain (by groups of 8) is drifted in the chunk of the lowest member that reads it, before that
+  // member's mark (granular_system.hpp, Split::drifter): here the first member makes grains of the
+  // third member's block, which must wait for it. Drifting them where they are owned, or after the
+  // mark, gives other bits (or a race that ThreadSanitizer reports).
   const Scene sc = compressed_sheared_layer(7, 2, 100, {.v_max = 2.0});
   const dilatancy::contact::Hooke law{2e5, 10.0};
   const Outcome one = run<dilatancy::contact::Hooke, HalfStep>(sc, law, 1, 300, 0.0);

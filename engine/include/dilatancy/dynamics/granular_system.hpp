@@ -504,9 +504,7 @@ class GranularSystem {
     // never above it), in that member's drift_first when a higher member reads it too, before
     // mark[drifter]. So a member reads only grains it made itself or a lower member made before
     // the mark it waits for, and the owner zeroes a grain's acceleration only after its
-    // drifter has read it. By grain, not by block: where the grains are not in cell order (a
-    // tiled bench layer, periodic in x) a member reads one grain of nearly every block of the
-    // next member's tile, and by blocks it would drift that whole tile.
+    // drifter has read it. Whole groups of kDriftGroup grains are made by one member.
     std::vector<std::uint8_t> drifter;
     std::unique_ptr<parallel::ChunkMark[]> mark;  // one per member
     std::uint64_t runs = 0;                       // team evaluations so far: the marks' run number
@@ -581,7 +579,8 @@ class GranularSystem {
   }
 
   /// Who makes each grain's state in the force run (Split::drifter), from the grains each
-  /// member's evaluation reads, and each member's ranges of grains to make, in order.
+  /// member's evaluation reads, and each member's ranges of grains to make, in order. The
+  /// grains go by groups of kDriftGroup: one member makes a whole group.
   void cut_drift(std::size_t n) const {
     Split& sp = split_;
     const std::size_t members = sp.member.size();
@@ -590,20 +589,33 @@ class GranularSystem {
       m.drift_then.clear();
     }
     sp.drifter.assign(n, 0);
-    for (std::uint32_t i = 0; i < n; ++i) {
+    const auto reads_group = [&](std::size_t t, std::uint32_t begin, std::uint32_t end) {
+      for (std::uint32_t i = begin; i < end; ++i)
+        if (sp.member[t].reads[i]) return true;
+      return false;
+    };
+    for (std::uint32_t begin = 0; begin < n; begin += kDriftGroup) {
+      const auto end = static_cast<std::uint32_t>(std::min<std::size_t>(n, begin + kDriftGroup));
       std::size_t t = 0;
-      while (!sp.member[t].reads[i]) ++t;  // its owner reads it: t stops there at the latest
+      while (!reads_group(t, begin, end)) ++t;  // its owners read it: t stops there at the latest
       bool read_above = false;
-      for (std::size_t u = t + 1; u < members; ++u) read_above = read_above || sp.member[u].reads[i];
-      sp.drifter[i] = static_cast<std::uint8_t>(t);
+      for (std::size_t u = t + 1; u < members; ++u) read_above = read_above || reads_group(u, begin, end);
+      std::fill(sp.drifter.begin() + begin, sp.drifter.begin() + end, static_cast<std::uint8_t>(t));
       auto& ranges = read_above ? sp.member[t].drift_first : sp.member[t].drift_then;
-      if (!ranges.empty() && ranges.back().second == i) {
-        ++ranges.back().second;
+      if (!ranges.empty() && ranges.back().second == begin) {
+        ranges.back().second = end;
       } else {
-        ranges.emplace_back(i, i + 1);
+        ranges.emplace_back(begin, end);
       }
     }
   }
+  /// Grains per group of the force run's kick-drift: a group of 8 is one cache line of each of
+  /// the state's arrays (at a line-aligned start), so that two members rarely write one line.
+  /// By single grains, the grains a member reads of its neighbour's are scattered through
+  /// that neighbour's lines and both cores wrote them: 8 % slower at N = 4000 on two threads.
+  /// By blocks of 64, a member that reads one grain of nearly every block of a tile (the tiled
+  /// bench layers, in tile order, periodic in x) drifts the whole tile.
+  static constexpr std::uint32_t kDriftGroup = 8;
 
   /// A new cut at each list build: the work of each block counted by the members, the cut by
   /// the members' shares, then each member's list made by the member.
