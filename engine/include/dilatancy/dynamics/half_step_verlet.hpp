@@ -127,22 +127,31 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
       return;
     }
     // v_half, then q(t + dt), in one pass over the elements.
-    pass_on_one_thread(algebra, kick_drift, vout, vin, ain, qout, qin);
+    const bool in_place = static_cast<const void*>(&vout) == static_cast<const void*>(&vin) &&
+                          static_cast<const void*>(&qout) == static_cast<const void*>(&qin);
+    if (in_place) {
+      kick_drift_in_place(algebra, kick_drift, vout, ain, qout);
+    } else {
+      algebra.for_each5(vout, vin, ain, qout, qin, kick_drift);
+    }
     sys(qout, std::as_const(vout), aout, t + dt);  // A(q(t+dt), v_half)
-    pass_on_one_thread(algebra, kick, vout, vout, aout);
+    kick_in_place(algebra, kick, vout, aout);
   }
 
-  /// op(x_0[i], x_1[i], …) for every element, by the odeint algebra, out of line and at the start
-  /// of a 64-byte line: on the Zen hosts a small hot loop's speed depends on where it sits in
-  /// the code (up to 15 % for the closing kick, docs/performance.md, "Session 15"), and here its
-  /// place does not move with changes elsewhere in the step.
-  template <class Op, class... X>
-  [[gnu::noinline, gnu::aligned(64)]] static void pass_on_one_thread(algebra_type& algebra, const Op& op, X&&... x) {
-    if constexpr (sizeof...(X) == 5) {
-      algebra.for_each5(std::forward<X>(x)..., op);
-    } else {
-      algebra.for_each3(std::forward<X>(x)..., op);
-    }
+  /// The one-thread passes of a step in place, out of line and each at the start of a 64-byte
+  /// line: on the Zen hosts a small hot loop's speed depends on where it sits in the code (up to
+  /// 15 % for the closing kick, docs/performance.md, "Session 15"), and here its place does not
+  /// move with changes elsewhere in the step. Each takes an array read and written once, so that
+  /// the compiler knows input and output are the same (given as two arguments it checks them for
+  /// overlap at run time and, finding them equal, takes its scalar loop: 60 % slower at 10⁶).
+  template <class Op, class V, class A, class Q>
+  [[gnu::noinline, gnu::aligned(64)]] static void kick_drift_in_place(algebra_type& algebra, const Op& op, V& v,
+                                                                      const A& a, Q& q) {
+    algebra.for_each5(v, v, a, q, q, op);
+  }
+  template <class Op, class V, class A>
+  [[gnu::noinline, gnu::aligned(64)]] static void kick_in_place(algebra_type& algebra, const Op& op, V& v, const A& a) {
+    algebra.for_each3(v, v, a, op);
   }
 
   /// do_step's two kicks and the forces on the team (out of line: the one-thread path's loops
