@@ -282,9 +282,8 @@ class BenchRun {
       const std::int64_t step = sim.step_count();
       if (step % sample_every_ != 0) continue;
       const auto start = clock::now();
-      // What ShearRun::sample computes (the values it would append to the file), with the
-      // profiles on the other thread of a team, as there.
-      // Through a const view, as there.
+      // What ShearRun::sample computes (the values it would append to the file), as there with
+      // the profiles on the other thread of a team and through a const view.
       const Sim& state = sim;
       const auto& g = state.geometry();
       observe::Energies e;

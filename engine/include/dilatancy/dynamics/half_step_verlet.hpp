@@ -168,9 +168,7 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
       velocity_type& v_half = v_half_.m_v;
       odeint::adjust_size_by_resizeability(v_half_, vout, typename odeint::is_resizeable<velocity_type>::type());
       ClosingKick<Sum2, VelocityOut, AccelerationOut> closing{this, kick, &vout, &v_half, &aout};
-      const auto closing_rest = [&] {
-        for (std::size_t i = 2 * block_; i < vout.size(); ++i) kick(vout[i], v_half[i], aout[i]);
-      };
+      const auto closing_rest = [&] { update_rest(kick, vout, v_half, aout); };
       if constexpr (drifts_in_system<decltype(sys), CoorOut, VelocityOut, AccelerationOut>) {
         // The kick-drift too in the members' chunks: one team run a step.
         OpeningKickDrift<KD, VelocityIn, AccelerationIn, CoorOut, CoorIn> opening{
@@ -265,9 +263,7 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
       const auto& self = *static_cast<const OpeningKickDrift*>(context);
       self.stepper->update_grains(self.kick_drift, begin, end, *self.v_half, *self.v_in, *self.a_in, *self.q_out,
                                   *self.q_in);
-      if (rest)
-        for (std::size_t i = 2 * self.stepper->block_; i < self.v_half->size(); ++i)
-          self.kick_drift((*self.v_half)[i], (*self.v_in)[i], (*self.a_in)[i], (*self.q_out)[i], (*self.q_in)[i]);
+      if (rest) self.stepper->update_rest(self.kick_drift, *self.v_half, *self.v_in, *self.a_in, *self.q_out, *self.q_in);
     }
   };
 
@@ -359,13 +355,12 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
   /// grains) in each chunk, when given.
   template <class Op, class First, class... Rest>
   void for_each_on_team(AfterKick after, const Op& op, First& first, Rest&... rest) const {
-    const std::size_t size = first.size(), block = block_, chunks = team_->size();
+    const std::size_t block = block_, chunks = team_->size();
     void* const context = after_kick_context_;
     team_->run(chunks, [&](std::size_t c) {
       const auto [begin, end] = parallel::grains_of(grain_cut_, block, chunks, c);
       update_grains(op, begin, end, first, rest...);
-      if (c + 1 == chunks)
-        for (std::size_t i = 2 * block; i < size; ++i) op(first[i], rest[i]...);
+      if (c + 1 == chunks) update_rest(op, first, rest...);
       if (after != nullptr) after(context, c, begin, end);
     });
   }
@@ -376,6 +371,12 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
   void update_grains(const Op& op, std::size_t begin, std::size_t end, First& first, Rest&... rest) const {
     for (std::size_t i = begin; i < end; ++i) op(first[i], rest[i]...);
     for (std::size_t i = block_ + begin; i < block_ + end; ++i) op(first[i], rest[i]...);
+  }
+
+  /// op(x_0[i], x_1[i], …) for the entries after the two grain blocks (the piston's).
+  template <class Op, class First, class... Rest>
+  void update_rest(const Op& op, First& first, Rest&... rest) const {
+    for (std::size_t i = 2 * block_; i < first.size(); ++i) op(first[i], rest[i]...);
   }
 
   template <class StateIn>
