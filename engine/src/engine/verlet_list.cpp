@@ -1,6 +1,8 @@
 #include "dilatancy/neighbor/verlet_list.hpp"
 
 #include <algorithm>
+#include <array>
+#include <span>
 #include <cmath>
 #include <string>
 
@@ -70,18 +72,10 @@ void VerletList::rebuild(const state::Coords& q, const state::Grains& grains, co
   // n == 0 still gets a valid (empty) grid; the range only has to be positive.
   cells_.rebuild(q, n, box, n == 0 ? 1.0 : 2.0 * r_max + skin_);
 
-  const auto p = state::components(q, n);
-  const auto& R = grains.radius;
-  const double skin = skin_;
-  const auto collect = [&](std::size_t cell_begin, std::size_t cell_end, PairIndices& out) {
-    out.clear();
-    cells_.for_each_candidate_pair_from(cell_begin, cell_end, [&](std::uint32_t i, std::uint32_t j) {
-      if (within(box.dx(p.x[i], p.x[j]), p.y[i] - p.y[j], R[i] + R[j] + skin)) out.push_back(i, j);
-    });
-  };
   const std::size_t chunks = team_ == nullptr ? 1 : team_->size();
+  chunk_runs_.resize(chunks);
   if (chunks == 1) {
-    collect(0, cells_.cell_count(), pairs_.grains);
+    collect_grain_pairs(q, grains, 0, cells_.cell_count(), chunk_runs_[0], pairs_.grains);
   } else {
     // Chunk c collects the pairs met from its run of cells (about n/chunks grains each) into
     // its own list; joined in chunk order they are the one-thread list, pair for pair.
@@ -95,7 +89,8 @@ void VerletList::rebuild(const state::Coords& q, const state::Grains& grains, co
     }
     chunk_pairs_.resize(chunks);
     team_->run(chunks, [&](std::size_t chunk) {
-      collect(cut[chunk], cut[chunk + 1], chunk == 0 ? pairs_.grains : chunk_pairs_[chunk]);
+      collect_grain_pairs(q, grains, cut[chunk], cut[chunk + 1], chunk_runs_[chunk],
+                          chunk == 0 ? pairs_.grains : chunk_pairs_[chunk]);
     });
     PairIndices& out = pairs_.grains;
     for (std::size_t k = 1; k < chunks; ++k) {
@@ -113,6 +108,74 @@ void VerletList::rebuild(const state::Coords& q, const state::Grains& grains, co
   piston_x_built_ = piston_x_offset;
   piston_y_built_ = piston_y;
   ++rebuilds_;
+}
+
+void VerletList::collect_grain_pairs(const state::Coords& q, const state::Grains& grains, std::size_t cell_begin,
+                                     std::size_t cell_end, CandidateRun& run, PairIndices& out) const {
+  // CellList::for_each_candidate_pair_from's pairs, in its order: for grain a of a cell, the
+  // later grains of the cell, then the forward cells' grains, which is the tail of the cell's
+  // run after a. One loop over a copied run instead of five short ones over scattered grains
+  // (about two grains a cell), and the pair stored before its test, the count advanced by it:
+  // a third of the candidates pass, at random, which a branch predictor cannot learn.
+  const std::size_t n = grains.size();
+  const auto p = state::components(q, n);
+  const double* R = grains.radius.data();
+  const scene::Box box = box_;
+  const double skin = skin_;
+  std::size_t count = 0;
+  std::array<std::size_t, 8> ahead{};
+  for (std::size_t c = cell_begin; c < cell_end; ++c) {
+    const auto here = cells_.grains_in(c);
+    if (here.empty()) continue;
+    const std::size_t n_ahead = cells_.forward_cells(c, ahead);
+    std::size_t length = here.size();
+    for (std::size_t k = 0; k < n_ahead; ++k) length += cells_.grains_in(ahead[k]).size();
+    if (run.id.size() < length) {
+      run.id.resize(length);
+      run.x.resize(length);
+      run.y.resize(length);
+      run.radius.resize(length);
+    }
+    std::size_t filled = 0;
+    const auto take = [&](std::span<const std::uint32_t> cell) {
+      for (const std::uint32_t j : cell) {
+        run.id[filled] = j;
+        run.x[filled] = p.x[j];
+        run.y[filled] = p.y[j];
+        run.radius[filled] = R[j];
+        ++filled;
+      }
+    };
+    take(here);
+    for (std::size_t k = 0; k < n_ahead; ++k) take(cells_.grains_in(ahead[k]));
+    // Room for every candidate of the cell, so the stores need no test. Grown by steps within
+    // the capacity (a resize writes zeros), so a rebuild allocates only when the list grows.
+    const std::size_t most = count + here.size() * length;
+    if (out.first.size() < most) {
+      const std::size_t capacity = std::min(out.first.capacity(), out.second.capacity());
+      const std::size_t size = most <= capacity ? std::min(capacity, std::max(most, out.first.size() + 4096))
+                                                : std::max(most, 2 * capacity);
+      out.first.resize(size);
+      out.second.resize(size);
+    }
+    std::uint32_t* first = out.first.data();
+    std::uint32_t* second = out.second.data();
+    const std::uint32_t* id = run.id.data();
+    const double* x = run.x.data();
+    const double* y = run.y.data();
+    const double* radius = run.radius.data();
+    for (std::size_t a = 0; a < here.size(); ++a) {
+      const std::uint32_t i = id[a];
+      const double x_i = x[a], y_i = y[a], R_i = radius[a];
+      for (std::size_t b = a + 1; b < length; ++b) {
+        first[count] = i;
+        second[count] = id[b];
+        count += within(box.dx(x_i, x[b]), y_i - y[b], R_i + radius[b] + skin) ? 1 : 0;
+      }
+    }
+  }
+  out.first.resize(count);
+  out.second.resize(count);
 }
 
 void VerletList::collect_wall_pairs(const state::Coords& q, const state::Grains& grains,

@@ -18,6 +18,7 @@
 #include "dilatancy/neighbor/cell_list.hpp"
 #include "dilatancy/neighbor/touch_flags.hpp"
 #include "dilatancy/neighbor/verlet_list.hpp"
+#include "dilatancy/parallel/thread_team.hpp"
 #include "dilatancy/scene/box.hpp"
 #include "dilatancy/scene/walls.hpp"
 #include "dilatancy/state/state.hpp"
@@ -402,6 +403,44 @@ TEST(VerletList, StaleBeforeTheFirstBuildAndWhenTheGrainCountChanges) {
   EXPECT_FALSE(list.is_stale(wrapped, s.X + 5 * s.box.Lx, s.Y));
   st::Coords fewer(s.q.begin(), s.q.end() - 2);
   EXPECT_TRUE(list.is_stale(fewer, s.X, s.Y));
+}
+
+// The force loop sums each grain's forces in list order, so the search must give the pairs of
+// the cell list's walk, in its order, kept by within(): bit-for-bit results rest on it. Scenes
+// with empty cells, with many grains a cell (phi = 6: heaps of overlapping disks, longer runs
+// than the buffers held before), unwrapped positions, one to three columns, and on teams that
+// cut the cells.
+TEST(VerletList, GrainPairsAreTheCellWalksInItsOrder) {
+  struct Case {
+    std::uint64_t seed;
+    std::size_t n;
+    double Lx, phi;
+  };
+  const double skin = 0.3;
+  for (const Case c : {Case{21, 400, 20.0, 0.8}, Case{22, 300, 10.0, 6.0}, Case{23, 50, 30.0, 0.05},
+                       Case{24, 40, 3.5, 0.8}, Case{25, 120, 5.5, 2.0}, Case{26, 1, 10.0, 0.8}}) {
+    Scene s = random_scene(c.seed, c.n, c.Lx, c.phi);
+    nb::CellList cells;
+    double r_max = 0.0;
+    for (const double r : s.grains.radius) r_max = std::max(r_max, r);
+    cells.rebuild(s.q, c.n, s.box, 2.0 * r_max + skin);
+    const auto p = st::components(s.q, c.n);
+    nb::PairIndices expected;
+    cells.for_each_candidate_pair([&](std::uint32_t i, std::uint32_t j) {
+      const double reach = s.grains.radius[i] + s.grains.radius[j] + skin;
+      if (nb::within(s.box.dx(p.x[i], p.x[j]), p.y[i] - p.y[j], reach)) expected.push_back(i, j);
+    });
+    for (const std::size_t threads : {1, 2, 3}) {
+      dilatancy::parallel::ThreadTeam team(threads);
+      nb::VerletList list(skin);
+      list.set_team(&team);
+      for (int build = 0; build < 2; ++build) {  // the second reuses the buffers of the first
+        list.rebuild(s.q, s.grains, s.box, s.bottom, s.top, s.X, s.Y);
+        ASSERT_EQ(list.grain_pairs().first, expected.first) << "seed " << c.seed << ", " << threads << " threads";
+        ASSERT_EQ(list.grain_pairs().second, expected.second) << "seed " << c.seed << ", " << threads << " threads";
+      }
+    }
+  }
 }
 
 TEST(VerletList, RebuildReusesItsBuffers) {

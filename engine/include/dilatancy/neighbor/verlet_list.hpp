@@ -115,6 +115,17 @@ class VerletList {
     std::vector<std::uint32_t> column_of_disk;
   };
 
+  /// One cell's candidates in the order the search meets them: the cell's own grains, then
+  /// those of its forward cells, with their x, y and radius side by side.
+  struct CandidateRun {
+    std::vector<std::uint32_t> id;
+    std::vector<double> x, y, radius;
+  };
+
+  /// The grain pairs met from cells [cell_begin, cell_end), into `out` (resized to them).
+  void collect_grain_pairs(const state::Coords& q, const state::Grains& grains, std::size_t cell_begin,
+                           std::size_t cell_end, CandidateRun& run, PairIndices& out) const;
+
   void collect_wall_pairs(const state::Coords& q, const state::Grains& grains, const scene::WallRow& row,
                           double x_offset, double y_row, double max_grain_radius, PairIndices& out);
 
@@ -126,6 +137,7 @@ class VerletList {
   const std::vector<std::uint32_t>* grain_cut_ = nullptr;  // not owned: the check's blocks
   std::vector<std::size_t> cell_cuts_;       // chunk c searches cells [cut c, cut c+1)
   std::vector<PairIndices> chunk_pairs_;     // chunks ≥ 1: their part of the grain pairs
+  std::vector<CandidateRun> chunk_runs_;     // per chunk: its search's buffer
   scene::Box box_{1.0};
   CellList cells_;
   RowBuckets buckets_;
