@@ -148,13 +148,13 @@ void VerletList::collect_grain_pairs(const state::Coords& q, const state::Grains
     };
     take(here);
     for (std::size_t k = 0; k < n_ahead; ++k) take(cells_.grains_in(ahead[k]));
-    // Room for every candidate of the cell, so the stores need no test. Grown by steps within
-    // the capacity (a resize writes zeros), so a rebuild allocates only when the list grows.
+    // Room for every candidate of the cell, so the stores need no test. Grown by small steps
+    // within the capacity (a resize writes what it adds: the pages become resident), beyond it
+    // by the vector's own growth: a rebuild like the last one allocates nothing.
     const std::size_t most = count + here.size() * length;
     if (out.first.size() < most) {
-      const std::size_t capacity = std::min(out.first.capacity(), out.second.capacity());
-      const std::size_t size = most <= capacity ? std::min(capacity, std::max(most, out.first.size() + 4096))
-                                                : std::max(most, 2 * capacity);
+      const std::size_t step = std::min(out.first.capacity(), out.first.size() + 4096);
+      const std::size_t size = std::max(most, step);
       out.first.resize(size);
       out.second.resize(size);
     }
