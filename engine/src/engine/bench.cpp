@@ -283,18 +283,14 @@ class BenchRun {
       if (step % sample_every_ != 0) continue;
       const auto start = clock::now();
       // What ShearRun::sample computes (the values it would append to the file), as there with
-      // the profiles on the other thread of a team and through a const view.
+      // the profiles beside the check and the energies and through a const view.
       const Sim& state = sim;
       const auto& g = state.geometry();
       observe::Energies e;
-      sim.at_once(
-          [&] {
-            require_finite(state.positions(), state.velocities(), n, step);
-            e = observe::energies(state.positions(), state.velocities(), g, law_, state.neighbors());
-          },
-          [&] {
-            if (state.time() >= scene_.run.profile_start) profiles_->add(state.positions(), state.velocities(), g);
-          });
+      observe::add_profiles_beside(sim, state.time() >= scene_.run.profile_start ? &*profiles_ : nullptr, [&] {
+        require_finite(state.positions(), state.velocities(), n, step);
+        e = observe::energies(state.positions(), state.velocities(), g, law_, state.neighbors());
+      });
       const double Y = g.has_piston() ? state.positions()[g.piston_y_index()] : 0.0;
       delta_sum_ += Y - rest_height_;
       residual_ = e.total() - energy0_ - sim.account().net_input();

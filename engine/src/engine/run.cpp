@@ -405,21 +405,16 @@ class ShearRun {
       sim.step();
       const std::int64_t step = sim.step_count();
       if (step % sample_every == 0 || step == total_steps) {
-        // The profiles on the other thread of a team while this one checks the state and sums
-        // the energies: each part in its own order, the same bits on any team.
-        // Through a const view: the non-const accessors would drop the step's look-ahead, and
-        // write while the other part reads.
+        // The check and the energies, with the profiles beside them on a team: each part in
+        // its own order, the same bits on any team. Through a const view: the non-const
+        // accessors would drop the step's look-ahead, and write while the other part reads.
         const Simulation<Law, Stepper>& state = sim;
         observe::Energies e;
-        sim.at_once(
-            [&] {
-              require_finite(state.positions(), state.velocities(), n,
-                             [&state](std::size_t k) { return state.original_id(k); }, step, state.time());
-              e = energies_of(state);
-            },
-            [&] {
-              if (state.time() >= profile_start) profiles.add(state.positions(), state.velocities(), state.geometry());
-            });
+        observe::add_profiles_beside(sim, state.time() >= profile_start ? &profiles : nullptr, [&] {
+          require_finite(state.positions(), state.velocities(), n,
+                         [&state](std::size_t k) { return state.original_id(k); }, step, state.time());
+          e = energies_of(state);
+        });
         const double delta = sample(*file, series, sim, e, energy0, rest_height);
         if (step > average_from) window_.push_back(delta);
         if (ramp.active()) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <numbers>
 #include <random>
 #include <vector>
@@ -93,6 +94,43 @@ TEST(Profiles, EveryDiskAddsItsWholeAreaOnce) {
   // in different orders into sums up to 2325, each addition rounded by at most half an ulp
   // (2.3e-13): at most 4.6e-10 apart each, so 1e-9; a disk counted twice or lost is ≥ 0.78.
   EXPECT_NEAR(total, expected, 1e-9);
+}
+
+// A sample in parts (begin_sample, areas over any cut, end_sample), as two threads make it, is
+// add() bit for bit: the same pieces added in the same order. Disks at random heights, some
+// below 0, above y_top and NaN; fine bins (a disk over up to 15 of them) and coarse; two
+// samples on top of each other, so the running sums are not zero.
+TEST(Profiles, ASampleInPartsIsAddBitForBit) {
+  std::mt19937_64 random(11);
+  std::uniform_real_distribution<double> height(-2.0, 32.0), speed(-3.0, 3.0);
+  dynamics::SceneGeometry geometry;
+  const std::size_t n = 1500;
+  state::Coords q(2 * n), v(2 * n);
+  for (std::size_t i = 0; i < n; ++i) {
+    geometry.grains.radius.push_back(i % 2 == 0 ? 0.5 : 0.7);
+    geometry.grains.species.push_back(static_cast<std::uint8_t>(i % 2));
+    q[i] = 1.0;
+    q[n + i] = i % 500 == 7 ? std::nan("") : height(random);
+    v[i] = speed(random);
+    v[n + i] = speed(random);
+  }
+  for (const std::int64_t bins : {7, 100, 320}) {
+    ProfileAccumulator whole(bins, 30.0, 60.0);
+    for (const std::size_t cut : {std::size_t{0}, std::size_t{1}, n / 3, n - 1, n}) {
+      ProfileAccumulator parts(bins, 30.0, 60.0);
+      for (int sample = 0; sample < 2; ++sample) {
+        if (cut == 0) whole.add(q, v, geometry);
+        parts.begin_sample(geometry);
+        parts.areas(q, geometry, cut, n);
+        parts.areas(q, geometry, 0, cut);
+        parts.end_sample(q, v, geometry);
+      }
+      const std::vector<double> a = whole.state(), b = parts.state();
+      ASSERT_EQ(a.size(), b.size());
+      for (std::size_t k = 0; k < a.size(); ++k)
+        ASSERT_EQ(std::memcmp(&a[k], &b[k], sizeof(double)), 0) << bins << " bins, cut " << cut << ", entry " << k;
+    }
+  }
 }
 
 }  // namespace

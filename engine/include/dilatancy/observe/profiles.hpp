@@ -28,22 +28,48 @@ class ProfileAccumulator {
     const std::size_t n = g.grain_count();
     for (std::size_t i = 0; i < n; ++i) {
       const double y = q[n + i], R = g.grains.radius[i];
-      const std::size_t b = bin_of(y);
-      double* s = &sums_[kFields * b];
-      s[0] += 1.0;
-      s[1] += v[i];
-      s[2] += v[n + i];
-      s[3] += v[i] * v[i] + v[n + i] * v[n + i];
-      // Bin k holds the disk's area between the lines k·Δy and (k + 1)·Δy (the first bin
-      // everything below, the last everything above): the area below each line the disk
-      // crosses is computed once and serves the bins on both sides of it.
+      add_motion(i, n, y, v);
+      for_each_area_piece(y, R, [&](std::size_t k, double piece) { sums_[kFields * k + 4] += piece; });
+    }
+    ++samples_;
+  }
+
+  /// add() in parts, so that two threads can share a sample's disk areas (their acos are most
+  /// of its time): begin_sample(g), then areas(q, g, begin, end) for the grains of any cut of
+  /// [0, n), on any threads at once (each grain's pieces go to slots of its own), then
+  /// end_sample(q, v, g) on one thread, which adds up everything as add() does, in its order:
+  /// the same bits.
+  void begin_sample(const dynamics::SceneGeometry& g) {
+    double R_max = 0.0;
+    for (const double R : g.grains.radius) R_max = std::max(R_max, R);
+    // A disk spans at most 2R/Δy + 1 lines, so 2R/Δy + 2 bins; one more for the rounding of
+    // the bins' ends. A disk with more (it cannot happen, but a NaN-free bound is cheap to
+    // check) has its areas made in end_sample.
+    slots_ = static_cast<std::size_t>(std::min(64.0, std::floor(2.0 * R_max / width_))) + 3;
+    pieces_.resize(slots_ * g.grain_count());
+  }
+  void areas(const state::Coords& q, const dynamics::SceneGeometry& g, std::size_t begin, std::size_t end) {
+    const std::size_t n = g.grain_count();
+    for (std::size_t i = begin; i < end; ++i) {
+      double* slot = &pieces_[slots_ * i];
+      std::size_t used = 0;
+      for_each_area_piece(q[n + i], g.grains.radius[i], [&](std::size_t, double piece) {
+        if (used < slots_) slot[used] = piece;
+        ++used;
+      });
+    }
+  }
+  void end_sample(const state::Coords& q, const state::Coords& v, const dynamics::SceneGeometry& g) {
+    const std::size_t n = g.grain_count();
+    for (std::size_t i = 0; i < n; ++i) {
+      const double y = q[n + i], R = g.grains.radius[i];
+      add_motion(i, n, y, v);
       const std::size_t lo = bin_of(y - R), hi = bin_of(y + R);
-      double below = lo == 0 ? 0.0 : area_below(static_cast<double>(lo) * width_, y, R);
-      for (std::size_t k = lo; k <= hi; ++k) {
-        const double above = k + 1 == bins_ ? area_below(y + R, y, R)
-                                            : area_below(static_cast<double>(k + 1) * width_, y, R);
-        sums_[kFields * k + 4] += above - below;
-        below = above;
+      if (hi - lo < slots_) {
+        const double* slot = &pieces_[slots_ * i];
+        for (std::size_t k = lo; k <= hi; ++k) sums_[kFields * k + 4] += slot[k - lo];
+      } else {
+        for_each_area_piece(y, R, [&](std::size_t k, double piece) { sums_[kFields * k + 4] += piece; });
       }
     }
     ++samples_;
@@ -82,6 +108,30 @@ class ProfileAccumulator {
 
  private:
   static constexpr std::size_t kFields = 5;  // count, Σvx, Σvy, Σv², Σ area
+
+  /// Grain i's count and velocity sums, into the bin of its centre.
+  void add_motion(std::size_t i, std::size_t n, double y, const state::Coords& v) noexcept {
+    double* s = &sums_[kFields * bin_of(y)];
+    s[0] += 1.0;
+    s[1] += v[i];
+    s[2] += v[n + i];
+    s[3] += v[i] * v[i] + v[n + i] * v[n + i];
+  }
+  /// piece(k, area) for the bins k = lo … hi the disk reaches, in order. Bin k holds the disk's
+  /// area between the lines k·Δy and (k + 1)·Δy (the first bin everything below, the last
+  /// everything above): the area below each line the disk crosses is computed once and serves
+  /// the bins on both sides of it.
+  template <class Piece>
+  void for_each_area_piece(double y, double R, Piece&& piece) const {
+    const std::size_t lo = bin_of(y - R), hi = bin_of(y + R);
+    double below = lo == 0 ? 0.0 : area_below(static_cast<double>(lo) * width_, y, R);
+    for (std::size_t k = lo; k <= hi; ++k) {
+      const double above = k + 1 == bins_ ? area_below(y + R, y, R)
+                                          : area_below(static_cast<double>(k + 1) * width_, y, R);
+      piece(k, above - below);
+      below = above;
+    }
+  }
   [[nodiscard]] std::size_t bin_of(double y) const noexcept {
     if (!(y > 0.0)) return 0;
     // A sample's profiles may run beside its finite check (Simulation::at_once): a non-finite
@@ -104,6 +154,39 @@ class ProfileAccumulator {
   double Lx_;
   std::vector<double> sums_;
   std::int64_t samples_ = 0;
+  std::size_t slots_ = 0;        // per grain in pieces_ (begin_sample)
+  std::vector<double> pieces_;   // areas(): grain i's pieces from slots_·i, bin lo first
 };
+
+/// A sample's profiles (into `profiles`, when given) beside the rest of the sample, `here` (its
+/// check and energies), which runs on the calling thread. On a simulation with a team
+/// (Simulation::at_once) the disks' areas are cut between the two threads, the caller taking
+/// kCallerShare of the grains after `here`, and the sums are then made on the caller; on one
+/// thread it is here() and add(). Either way the same bits.
+template <class Sim, class Here>
+void add_profiles_beside(Sim& sim, ProfileAccumulator* profiles, Here&& here) {
+  // Through a const view: Simulation's non-const accessors drop the step's look-ahead.
+  const Sim& state = sim;
+  const auto& g = state.geometry();
+  if (profiles == nullptr) {
+    here();
+  } else if (sim.threads() < 2) {
+    here();
+    profiles->add(state.positions(), state.velocities(), g);
+  } else {
+    // N = 4000: the check and energies take about a third of the areas' time.
+    constexpr double kCallerShare = 1.0 / 3.0;
+    const std::size_t n = g.grain_count();
+    const auto cut = static_cast<std::size_t>(kCallerShare * static_cast<double>(n));
+    profiles->begin_sample(g);
+    sim.at_once(
+        [&] {
+          here();
+          profiles->areas(state.positions(), g, 0, cut);
+        },
+        [&] { profiles->areas(state.positions(), g, cut, n); });
+    profiles->end_sample(state.positions(), state.velocities(), g);
+  }
+}
 
 }  // namespace dilatancy::observe
