@@ -287,7 +287,9 @@ class BenchRun {
       const Sim& state = sim;
       const auto& g = state.geometry();
       observe::Energies e;
-      observe::add_profiles_beside(sim, state.time() >= scene_.run.profile_start ? &*profiles_ : nullptr, [&] {
+      // Unset, profile_start is the run's half duration; the bench has none, so it profiles from the start.
+      const bool profiling = !scene_.run.profile_start || state.time() >= *scene_.run.profile_start;
+      observe::add_profiles_beside(sim, profiling ? &*profiles_ : nullptr, [&] {
         require_finite(state.positions(), state.velocities(), n, step);
         e = observe::energies(state.positions(), state.velocities(), g, law_, state.neighbors());
       });
