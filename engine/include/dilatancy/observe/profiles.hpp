@@ -43,8 +43,7 @@ class ProfileAccumulator {
     double R_max = 0.0;
     for (const double R : g.grains.radius) R_max = std::max(R_max, R);
     // A disk spans at most 2R/Δy + 1 lines, so 2R/Δy + 2 bins; one more for the rounding of
-    // the bins' ends. A disk with more (it cannot happen, but a NaN-free bound is cheap to
-    // check) has its areas made in end_sample.
+    // the bins' ends. Should a disk still span more, end_sample makes its areas itself.
     slots_ = static_cast<std::size_t>(std::min(64.0, std::floor(2.0 * R_max / width_))) + 3;
     pieces_.resize(slots_ * g.grain_count());
   }
@@ -174,7 +173,9 @@ void add_profiles_beside(Sim& sim, ProfileAccumulator* profiles, Here&& here) {
     here();
     profiles->add(state.positions(), state.velocities(), g);
   } else {
-    // N = 4000: the check and energies take about a third of the areas' time.
+    // The check and the energies take about a third of the areas' time, so a third of the
+    // areas about evens the threads: at N = 4000 on two threads a third beat a half and a
+    // fifth (docs/performance.md, "Session 16").
     constexpr double kCallerShare = 1.0 / 3.0;
     const std::size_t n = g.grain_count();
     const auto cut = static_cast<std::size_t>(kCallerShare * static_cast<double>(n));
