@@ -112,7 +112,7 @@ void VerletList::rebuild(const state::Coords& q, const state::Grains& grains, co
 
 void VerletList::collect_grain_pairs(const state::Coords& q, const state::Grains& grains, std::size_t cell_begin,
                                      std::size_t cell_end, CandidateRun& run, PairIndices& out) const {
-  // CellList::for_each_candidate_pair_from's pairs, in its order: for grain a of a cell, the
+  // CellList::for_each_candidate_pair's pairs from these cells, in its order: for grain a of a cell, the
   // later grains of the cell, then the forward cells' grains, which is the tail of the cell's
   // run after a. One loop over a copied run instead of five short ones over scattered grains
   // (about two grains a cell), and the pair stored before its test, the count advanced by it:

@@ -482,7 +482,7 @@ class GranularSystem {
     std::vector<std::uint32_t> first, second;
     std::vector<double> work;       // per dissipation block: the work of this member's share of the pairs
     std::size_t shared = 0;         // its pairs whose other grain is another member's, counted once
-    std::vector<std::uint8_t> reads;  // per grain: 1 if its evaluation reads it
+    std::vector<std::uint8_t> reads;  // per group of kDriftGroup grains: 1 if its evaluation reads one
     // The grains its chunk makes in a force run with a BeforeMember (Split::drifter): first
     // those a higher member reads, then the others.
     std::vector<std::pair<std::uint32_t, std::uint32_t>> drift_first, drift_then;
@@ -564,8 +564,10 @@ class GranularSystem {
     m.second.clear();
     m.shared = 0;
     // Its own grains, and the grains of its pairs (its wall pairs are its own grains').
-    m.reads.assign(geometry_.grain_count(), 0);
-    std::fill(m.reads.begin() + split_.cut[t], m.reads.begin() + split_.cut[t + 1], std::uint8_t{1});
+    // The cuts are multiples of kDissipationBlock, so of kDriftGroup: a member's groups are whole.
+    m.reads.assign((geometry_.grain_count() + kDriftGroup - 1) / kDriftGroup, 0);
+    std::fill(m.reads.begin() + split_.cut[t] / kDriftGroup,
+              m.reads.begin() + (split_.cut[t + 1] + kDriftGroup - 1) / kDriftGroup, std::uint8_t{1});
     for (std::size_t k = 0; k < gg.size(); ++k) {
       const std::uint32_t i = gg.first[k], j = gg.second[k];
       const std::uint8_t oi = owner[i / kDissipationBlock], oj = owner[j / kDissipationBlock];
@@ -573,8 +575,8 @@ class GranularSystem {
       m.first.push_back(i);
       m.second.push_back(j);
       m.shared += (oi == t && oj != t);
-      m.reads[i] = 1;
-      m.reads[j] = 1;
+      m.reads[i / kDriftGroup] = 1;
+      m.reads[j / kDriftGroup] = 1;
     }
   }
 
@@ -589,17 +591,13 @@ class GranularSystem {
       m.drift_then.clear();
     }
     sp.drifter.assign(n, 0);
-    const auto reads_group = [&](std::size_t t, std::uint32_t begin, std::uint32_t end) {
-      for (std::uint32_t i = begin; i < end; ++i)
-        if (sp.member[t].reads[i]) return true;
-      return false;
-    };
     for (std::uint32_t begin = 0; begin < n; begin += kDriftGroup) {
       const auto end = static_cast<std::uint32_t>(std::min<std::size_t>(n, begin + kDriftGroup));
+      const std::size_t group = begin / kDriftGroup;
       std::size_t t = 0;
-      while (!reads_group(t, begin, end)) ++t;  // its owners read it: t stops there at the latest
+      while (!sp.member[t].reads[group]) ++t;  // its owner reads it: t stops there at the latest
       bool read_above = false;
-      for (std::size_t u = t + 1; u < members; ++u) read_above = read_above || reads_group(u, begin, end);
+      for (std::size_t u = t + 1; u < members; ++u) read_above = read_above || sp.member[u].reads[group];
       std::fill(sp.drifter.begin() + begin, sp.drifter.begin() + end, static_cast<std::uint8_t>(t));
       auto& ranges = read_above ? sp.member[t].drift_first : sp.member[t].drift_then;
       if (!ranges.empty() && ranges.back().second == begin) {

@@ -54,17 +54,11 @@ class CellList {
   /// neighbouring cells: a superset of the pairs closer than `range`. Calls for one i come in
   /// a single run (i is grains_in(c)[a]; j is a later grain of c or any grain of a forward
   /// cell), so i's data stay in registers in the caller's loop.
+  /// This walk's order is the Verlet list's (VerletList::collect_grain_pairs follows it).
   template <class F>
   void for_each_candidate_pair(F&& f) const {
-    for_each_candidate_pair_from(0, cell_count(), f);
-  }
-
-  /// The same for the pairs met from cells [cell_begin, cell_end) only: consecutive cell
-  /// ranges give consecutive pieces of for_each_candidate_pair's sequence.
-  template <class F>
-  void for_each_candidate_pair_from(std::size_t cell_begin, std::size_t cell_end, F&& f) const {
     std::array<std::size_t, 8> ahead{};
-    for (std::size_t c = cell_begin; c < cell_end; ++c) {
+    for (std::size_t c = 0; c < cell_count(); ++c) {
       const auto here = grains_in(c);
       if (here.empty()) continue;
       const std::size_t n_ahead = forward_cells(c, ahead);
