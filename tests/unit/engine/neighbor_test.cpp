@@ -91,9 +91,16 @@ TEST(Box, DisplacementIsBitwiseTheIeeeRemainderWithoutCallingIt) {
     std::uniform_real_distribution<double> u(-3.0 * Lx, 3.0 * Lx);
     for (int t = 0; t < 20000; ++t) d.push_back(u(rng));
     for (const double x : d) {
-      const double want = reference(x), got = box.dx(x, 0.0);
+      const double want = reference(x), got = box.dx(x, 0.0), image = box.image(x);
       ASSERT_EQ(std::memcmp(&want, &got, sizeof want), 0) << "Lx " << Lx << ", d " << x << ": " << got << " vs " << want;
+      // The force loop subtracts first and takes image() of the x lane only when
+      // is_own_image() says the difference is not already its own minimum image.
+      ASSERT_EQ(std::memcmp(&want, &image, sizeof want), 0) << "Lx " << Lx << ", image of " << x;
+      ASSERT_EQ(box.is_own_image(x), std::abs(x) <= 0.5 * Lx) << "Lx " << Lx << ", d " << x;
+      if (box.is_own_image(x)) ASSERT_EQ(std::memcmp(&x, &image, sizeof x), 0) << "Lx " << Lx << ", d " << x;
     }
+    EXPECT_FALSE(box.is_own_image(std::nan("")));  // so NaN takes image(), which keeps it NaN
+    EXPECT_TRUE(std::isnan(box.image(std::nan(""))));
   }
 }
 

@@ -12,14 +12,17 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <functional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "dilatancy/contact/hertz.hpp"
 #include "dilatancy/contact/hooke.hpp"
 #include "dilatancy/core/error.hpp"
 #include "dilatancy/dynamics/bench.hpp"
+#include "dilatancy/dynamics/granular_system.hpp"
 #include "dilatancy/dynamics/half_step_verlet.hpp"
 #include "dilatancy/dynamics/simulation.hpp"
 #include "dilatancy/neighbor/verlet_list.hpp"
@@ -294,6 +297,38 @@ TEST(Threads, HalfStepWithDragIsBitwiseTheSame) {
   // before the evaluation sums the drag's power over the half-step velocities: those have a
   // buffer of their own there, and the sum must read them, not the kicked v.
   expect_thread_count_independent<dilatancy::contact::Hooke, HalfStep>(dilatancy::contact::Hooke{2e5, 10.0}, 0.5);
+}
+
+TEST(Threads, OneThreadKickDriftByRangesInTheEvaluationIsTheWholeStatePass) {
+  // On one thread GranularSystem::evaluate_drifted makes the kick-drift range by range (1024
+  // grains) and each range's pair positions right after it. Against a system seen only through
+  // its call operator, which takes the stepper's pass over the whole state and the evaluation's
+  // own copy of the positions: the same bits. 1200 grains, so the last range is a partial one;
+  // leaving out its pair positions, or a range's drift, makes this fail.
+  const Scene sc = compressed_sheared_layer(23, 40, 30, {.v_max = 2.0});
+  const std::size_t n = sc.geometry.grain_count();
+  ASSERT_EQ(n, 1200u);
+  using dilatancy::contact::Hooke;
+  dilatancy::neighbor::VerletList lists(0.1);
+  const bool piston = sc.geometry.has_piston();
+  lists.rebuild(sc.q, sc.geometry.grains, sc.geometry.box, sc.geometry.bottom, sc.geometry.top,
+                piston ? sc.q[sc.geometry.piston_x_index()] : 0.0, piston ? sc.q[sc.geometry.piston_y_index()] : 0.0);
+  const dilatancy::dynamics::GranularSystem<Hooke> system(sc.geometry, Hooke{2e5, 10.0}, lists);
+  const auto plain = [&system](const Coords& q, const Coords& v, Coords& a, double t) { system(q, v, a, t); };
+  HalfStep by_ranges, whole;
+  by_ranges.set_team(nullptr, n);  // the [x | y | piston] layout, as Simulation gives it
+  whole.set_team(nullptr, n);
+  Coords q1 = sc.q, v1 = sc.v, q2 = sc.q, v2 = sc.v;
+  for (int k = 0; k < 40; ++k) {  // 40 steps move no grain by the skin: the lists stay valid
+    by_ranges.do_step(std::ref(system), std::make_pair(std::ref(q1), std::ref(v1)), k * 1e-4, 1e-4);
+    whole.do_step(plain, std::make_pair(std::ref(q2), std::ref(v2)), k * 1e-4, 1e-4);
+  }
+  EXPECT_TRUE(same_bits(q1, q2)) << "positions differ";
+  EXPECT_TRUE(same_bits(v1, v2)) << "velocities differ";
+  EXPECT_TRUE(same_bits(by_ranges.acceleration(), whole.acceleration())) << "accelerations differ";
+  EXPECT_FALSE(same_bits(q1, sc.q));  // the grains moved
+  EXPECT_FALSE(lists.is_stale(q1, piston ? q1[sc.geometry.piston_x_index()] : 0.0,
+                              piston ? q1[sc.geometry.piston_y_index()] : 0.0));
 }
 
 TEST(Threads, HertzWithTheOdeintStepperAndDragIsBitwiseTheSame) {

@@ -117,6 +117,19 @@ class GranularSystem {
     return true;
   }
 
+  /// On one thread: before() over the grains range by range, each range's pair positions
+  /// (Views::xy) right after it, while its q is in cache, then before() on the entries after
+  /// the grains, then the evaluation; true. On a team false, and nothing is done (evaluate_then
+  /// is the team's). At N = 10⁶ the pair positions made in a pass of their own before the pair
+  /// loop made a one-thread step 2.7 % slower than none; made this way, 1.9 % faster
+  /// (docs/performance.md, "Session 17").
+  bool evaluate_drifted(const state::Coords& q, const state::Coords& v, state::Coords& a, double /*t*/,
+                        BeforeMember before, void* before_context) const {
+    if (team_ != nullptr && team_->size() > 1) return false;
+    evaluate(q, v, a, nullptr, nullptr, before, before_context);
+    return true;
+  }
+
   /// Evaluate on this team from now on (nullptr or a team of 1: on the calling thread). The
   /// team must outlive the evaluations; the results do not depend on it, bit for bit.
   void set_team(parallel::ThreadTeam* team) noexcept {
@@ -145,27 +158,41 @@ class GranularSystem {
   void set_drag(double drag) noexcept { drag_ = drag; }
 
  private:
-  /// The evaluation, with after() in each member's chunk when on a team and given.
+  /// The evaluation, with after() in each member's chunk when on a team and given, and before()
+  /// when given: in the members' chunks on a team (make_member_state), by ranges on one thread.
   void evaluate(const state::Coords& q, const state::Coords& v, state::Coords& a, AfterMember after,
                 void* context, BeforeMember before, void* before_context) const {
     const SceneGeometry& s = geometry_;
     const std::size_t n = s.grain_count();
     const Views g{state::components(q, n), state::components(v, n), state::components(a, n),
-                  s.grains.radius.data()};
+                  s.grains.radius.data(), pair_positions_for(n)};
     prepare_sums(n);
     if (team_ == nullptr || team_->size() == 1) {
       const auto& gg = neighbors_.grain_pairs();
+      if (before != nullptr) {
+        for (std::size_t begin = 0; begin < n; begin += kDriftRange) {
+          const std::size_t end = std::min(n, begin + kDriftRange);
+          before(before_context, begin, end, false);
+          pair_positions(g, begin, end);
+        }
+        before(before_context, 0, 0, true);
+      } else {
+        pair_positions(g, 0, n);
+      }
       add_member(q, v, g, 0, static_cast<std::uint32_t>(n), gg.first.data(), gg.second.data(), gg.size());
       last_shared_ = 0;
     } else {
       update_split(g, n);
+      // Without `before` the state is made: its pair positions here, at once (the members'
+      // chunks make them with the state otherwise, make_member_state).
+      if (before == nullptr) pair_positions(g, 0, n);
       Split& sp = split_;
       const std::uint64_t run = ++sp.runs;
       team_->run(sp.members, [&](std::size_t t) noexcept {
         Member& m = sp.member[t];
         const auto start = std::chrono::steady_clock::now();
         // The time spent waiting for lower members is theirs, not this member's work.
-        const double waited = before != nullptr ? make_member_state(t, run, before, before_context) : 0.0;
+        const double waited = before != nullptr ? make_member_state(g, t, run, before, before_context) : 0.0;
         add_member(q, v, g, sp.cut[t], sp.cut[t + 1], m.first.data(), m.second.data(), m.first.size());
         if (after != nullptr) after(context, t, sp.cut[t], sp.cut[t + 1]);
         m.timing.busy_seconds +=
@@ -181,23 +208,59 @@ class GranularSystem {
     if (capture_acceleration_) captured_ = a;
   }
 
+  /// Grains per range of the one-thread evaluation's before() (evaluate_drifted): 16 KB of
+  /// each array, so a range's q is still in L1 when its pair positions are made.
+  static constexpr std::size_t kDriftRange = 1024;
+
   /// The grain blocks of one evaluation.
   struct Views {
     state::Components<const double> p, w;  // positions, velocities
     state::Components<double> acc;         // output
     const double* radius;
+    double* xy;  // the positions again, (x, y) side by side (pair_positions_): made in the evaluation
   };
+
+  /// Grain i's (x, y) at xy[2i], xy[2i + 1], for grains [begin, end): the pair loop's first pass
+  /// reads a pair's four coordinates as two 16-byte loads and subtracts x and y at once (the same
+  /// IEEE operations on the same values, so the same bits). With this copy, made where q is made
+  /// (make_member_state, evaluate_drifted), a one-thread step is 3.8 % faster at N = 4000 and
+  /// 1.9 % at 10⁶; velocities copied the same way for the second pass made it 1.5 % slower
+  /// (docs/performance.md, "Session 17").
+  static void pair_positions(const Views& g, std::size_t begin, std::size_t end) noexcept {
+    const double* __restrict x = g.p.x.data();
+    const double* __restrict y = g.p.y.data();
+    double* __restrict xy = g.xy;
+    for (std::size_t i = begin; i < end; ++i) {
+      xy[2 * i] = x[i];
+      xy[2 * i + 1] = y[i];
+    }
+  }
+
+  /// pair_positions_ sized for n grains, its grain 0 at the start of a cache line: the members
+  /// of a team each write whole groups of kDriftGroup grains, 128 bytes, so that two never write
+  /// one line.
+  [[nodiscard]] double* pair_positions_for(std::size_t n) const {
+    constexpr std::size_t kLine = 8;  // doubles a cache line
+    if (pair_positions_.size() != 2 * n + kLine) pair_positions_.assign(2 * n + kLine, 0.0);
+    const auto address = reinterpret_cast<std::uintptr_t>(pair_positions_.data());
+    return pair_positions_.data() + ((64 - address % 64) % 64) / sizeof(double);
+  }
 
   /// Member t's part of before() (see evaluate_then): first the grains the higher members read,
   /// its mark, then the rest of its grains; then it waits for the lower members' marks. Returns
   /// the seconds it waited.
-  double make_member_state(std::size_t t, std::uint64_t run, BeforeMember before, void* context) const noexcept {
+  double make_member_state(const Views& g, std::size_t t, std::uint64_t run, BeforeMember before,
+                           void* context) const noexcept {
     const Split& sp = split_;
     const Member& m = sp.member[t];
     if (t == 0) before(context, 0, 0, true);  // the piston's entries: every member's walls read them
-    for (const auto& [begin, end] : m.drift_first) before(context, begin, end, false);
+    const auto make = [&](std::uint32_t begin, std::uint32_t end) {
+      before(context, begin, end, false);
+      pair_positions(g, begin, end);
+    };
+    for (const auto& [begin, end] : m.drift_first) make(begin, end);
     sp.mark[t].set(run);
-    for (const auto& [begin, end] : m.drift_then) before(context, begin, end, false);
+    for (const auto& [begin, end] : m.drift_then) make(begin, end);
     bool ready = true;
     for (std::size_t u = 0; u < t; ++u) ready = ready && sp.mark[u].is_set(run);
     if (ready) return 0.0;
@@ -226,17 +289,28 @@ class GranularSystem {
     const double* radius = g.radius;
     constexpr std::size_t kBlock = 256;
     static_assert(kBlock % neighbor::kFlagWord == 0, "the flag walk zeroes up to a whole word");
-    alignas(16) double sep_x[kBlock], sep_y[kBlock], sep_r2[kBlock];
+    const double* xy = g.xy;
+    alignas(16) double sep[2 * kBlock], sep_r2[kBlock];  // sep: (dx, dy) of each listed pair
     alignas(16) std::uint8_t touches[kBlock];
     for (std::size_t block = begin; block < end; block += kBlock) {
       const std::size_t listed = std::min(end, block + kBlock) - block;
       for (std::size_t c = 0; c < listed; ++c) {
         const std::uint32_t i = first[block + c], j = second[block + c];
-        const double dx = box.dx(g.p.x[i], g.p.x[j]), dy = g.p.y[i] - g.p.y[j];
+#if defined(__SSE2__)
+        __m128d d = _mm_sub_pd(_mm_load_pd(xy + 2 * i), _mm_load_pd(xy + 2 * j));
+        if (const double dx = _mm_cvtsd_f64(d); !box.is_own_image(dx)) [[unlikely]]
+          d = _mm_move_sd(d, _mm_set_sd(box.image(dx)));
+        const __m128d d2 = _mm_mul_pd(d, d);
+        const double r2 = _mm_cvtsd_f64(d2) + _mm_cvtsd_f64(_mm_unpackhi_pd(d2, d2));
         const double reach = radius[i] + radius[j];
+        _mm_store_pd(sep + 2 * c, d);
+#else
+        const double reach = radius[i] + radius[j];
+        const double dx = box.image(xy[2 * i] - xy[2 * j]), dy = xy[2 * i + 1] - xy[2 * j + 1];
         const double r2 = dx * dx + dy * dy;
-        sep_x[c] = dx;
-        sep_y[c] = dy;
+        sep[2 * c] = dx;
+        sep[2 * c + 1] = dy;
+#endif
         sep_r2[c] = r2;
         touches[c] = !(r2 >= reach * reach);  // NaN counts as touching, as the loop's `continue` did
       }
@@ -253,14 +327,15 @@ class GranularSystem {
       const auto alone = [&](std::size_t c) {
         const double r = std::sqrt(sep_r2[c]);
         const double inverse = 1.0 / r;
-        contact(c, sep_x[c] * inverse, sep_y[c] * inverse, r);
+        contact(c, sep[2 * c] * inverse, sep[2 * c + 1] * inverse, r);
       };
       const auto both = [&](std::size_t a, std::size_t b) {
 #if defined(__SSE2__)
         const __m128d r = _mm_sqrt_pd(_mm_set_pd(sep_r2[b], sep_r2[a]));
         const __m128d inverse = _mm_div_pd(_mm_set1_pd(1.0), r);
-        const __m128d nx = _mm_mul_pd(_mm_set_pd(sep_x[b], sep_x[a]), inverse);
-        const __m128d ny = _mm_mul_pd(_mm_set_pd(sep_y[b], sep_y[a]), inverse);
+        const __m128d sep_a = _mm_load_pd(sep + 2 * a), sep_b = _mm_load_pd(sep + 2 * b);
+        const __m128d nx = _mm_mul_pd(_mm_unpacklo_pd(sep_a, sep_b), inverse);
+        const __m128d ny = _mm_mul_pd(_mm_unpackhi_pd(sep_a, sep_b), inverse);
         contact(a, _mm_cvtsd_f64(nx), _mm_cvtsd_f64(ny), _mm_cvtsd_f64(r));
         contact(b, _mm_cvtsd_f64(_mm_unpackhi_pd(nx, nx)), _mm_cvtsd_f64(_mm_unpackhi_pd(ny, ny)),
                 _mm_cvtsd_f64(_mm_unpackhi_pd(r, r)));
@@ -668,6 +743,7 @@ class GranularSystem {
   mutable Split split_;
   mutable WallSlots wall_slots_;
   mutable std::vector<double> block_dissipation_;  // one partial sum per line (kLineDoubles)
+  mutable std::vector<double> pair_positions_;     // Views::xy, from a cache line's start on
   mutable std::size_t last_shared_ = 0;
   mutable ForceTotals last_;
   mutable bool capture_acceleration_ = false;

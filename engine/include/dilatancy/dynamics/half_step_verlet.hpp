@@ -130,6 +130,18 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
     const bool in_place = static_cast<const void*>(&vout) == static_cast<const void*>(&vin) &&
                           static_cast<const void*>(&qout) == static_cast<const void*>(&qin);
     if (in_place) {
+      // A system that makes the state it reads range by range (GranularSystem on one thread):
+      // the kick-drift goes there, for a state laid out [block | block | rest] (set_team).
+      if constexpr (drifts_alone<decltype(sys), CoorOut, VelocityOut, AccelerationOut>) {
+        if (block_ > 0 && 2 * block_ <= vout.size()) {
+          InPlaceKickDrift<KickDrift<Sum2>, VelocityOut, AccelerationIn, CoorOut> opening{this, kick_drift, &vout,
+                                                                                          &ain, &qout};
+          if (sys.evaluate_drifted(qout, std::as_const(vout), aout, t + dt, &decltype(opening)::grains, &opening)) {
+            kick_in_place(algebra, kick, vout, aout);
+            return;
+          }
+        }
+      }
       kick_drift_in_place(algebra, kick_drift, vout, ain, qout);
     } else {
       algebra.for_each5(vout, vin, ain, qout, qin, kick_drift);
@@ -246,6 +258,40 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
         { sys.evaluate_then(q, v, a, t, static_cast<AfterKick>(nullptr), context,
                             static_cast<BeforeForces>(nullptr), context) } -> std::convertible_to<bool>;
       };
+
+  /// A system that, on one thread, makes the state it reads itself, range by range, before its
+  /// forces (GranularSystem::evaluate_drifted): the in-place kick-drift goes there.
+  template <class Sys, class Q, class V, class A>
+  static constexpr bool drifts_alone =
+      requires(Sys& sys, const Q& q, const V& v, A& a, time_type t, void* context) {
+        { sys.evaluate_drifted(q, v, a, t, static_cast<BeforeForces>(nullptr), context) } -> std::convertible_to<bool>;
+      };
+
+  /// The one-thread kick-drift in place, for the grains [begin, end) a system gives it and,
+  /// with rest, the entries after them: the same operations as kick_drift_in_place.
+  template <class Op, class V, class A, class Q>
+  struct InPlaceKickDrift {
+    const HalfStepVerlet* stepper;
+    Op kick_drift;
+    V* v;
+    const A* a;
+    Q* q;
+    static void grains(void* context, std::size_t begin, std::size_t end, bool rest) noexcept {
+      const auto& self = *static_cast<const InPlaceKickDrift*>(context);
+      kick_drift_range(self.kick_drift, *self.v, *self.a, *self.q, begin, end, self.stepper->block_);
+      if (rest) self.stepper->update_rest(self.kick_drift, *self.v, *self.v, *self.a, *self.q, *self.q);
+    }
+  };
+  /// kick_drift_in_place for grains [begin, end) of a [block | block | rest] state: each array
+  /// passed once, so the compiler knows what it reads and writes is one array (see
+  /// kick_drift_in_place), out of line and at a line's start like it.
+  template <class Op, class V, class A, class Q>
+  [[gnu::noinline, gnu::aligned(64)]] static void kick_drift_range(const Op& op, V& v, const A& a, Q& q,
+                                                                   std::size_t begin, std::size_t end,
+                                                                   std::size_t block) {
+    for (std::size_t i = begin; i < end; ++i) op(v[i], v[i], a[i], q[i], q[i]);
+    for (std::size_t i = block + begin; i < block + end; ++i) op(v[i], v[i], a[i], q[i], q[i]);
+  }
 
   /// The kick-drift v_half = v + ½ a dt, q + v_half dt of grains [begin, end) (their x and y
   /// blocks) and, with rest, of the entries after them: what for_each_on_team does for a

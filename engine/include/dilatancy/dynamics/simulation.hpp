@@ -110,10 +110,10 @@ struct TimedSystem {
   StepTiming* timing;
   template <class Q, class V, class A>
   void operator()(const Q& q, const V& v, A& a, double t) const {
-    const auto start = StepTiming::clock::now();
-    (*system)(q, v, a, t);
-    timing->forces += StepTiming::seconds(start, StepTiming::clock::now());
-    ++timing->force_evaluations;
+    timed([&] {
+      (*system)(q, v, a, t);
+      return true;
+    });
   }
   /// The same for System::evaluate_then: on a team the forces' time includes the work made in
   /// the members' chunks before and after them (the kick-drift and the closing kick).
@@ -121,8 +121,22 @@ struct TimedSystem {
   bool evaluate_then(const Q& q, const V& v, A& a, double t, Hooks... hooks) const
     requires requires { system->evaluate_then(q, v, a, t, hooks...); }
   {
+    return timed([&] { return system->evaluate_then(q, v, a, t, hooks...); });
+  }
+  /// The same for System::evaluate_drifted (one thread): the forces' time includes the kick-drift.
+  template <class Q, class V, class A, class... Hooks>
+  bool evaluate_drifted(const Q& q, const V& v, A& a, double t, Hooks... hooks) const
+    requires requires { system->evaluate_drifted(q, v, a, t, hooks...); }
+  {
+    return timed([&] { return system->evaluate_drifted(q, v, a, t, hooks...); });
+  }
+
+ private:
+  /// evaluation() timed as one force evaluation when it made one (returned true).
+  template <class Evaluation>
+  bool timed(Evaluation evaluation) const {
     const auto start = StepTiming::clock::now();
-    if (!system->evaluate_then(q, v, a, t, hooks...)) return false;
+    if (!evaluation()) return false;
     timing->forces += StepTiming::seconds(start, StepTiming::clock::now());
     ++timing->force_evaluations;
     return true;

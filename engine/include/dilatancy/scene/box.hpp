@@ -19,22 +19,26 @@ struct Box {
   /// For Lx/2 < |d| < 3Lx/2 the remainder is d ∓ Lx, and that subtraction is exact (Sterbenz:
   /// Lx/2 ≤ |d| ≤ 2Lx), so it is computed without libm, as a select: the grain pairs (positions wrapped at each list rebuild) never leave that
   /// range, only the piston's (X = U·t is never wrapped) reach the libm call.
-  [[nodiscard]] double dx(double x_i, double x_j) const noexcept {
-    // Both bounds before the first branch: a loop over pairs then computes them once, not
-    // once a pair on the likely path.
-    const double half = 0.5 * Lx, far = 1.5 * Lx;
-    const double d = x_i - x_j;
+  [[nodiscard]] double dx(double x_i, double x_j) const noexcept { return image(x_i - x_j); }
+
+  /// The minimum image of a difference d already taken: dx(x_i, x_j) is image(x_i − x_j), for
+  /// a loop that subtracts x and y together, two lanes at once.
+  [[nodiscard]] double image(double d) const noexcept {
+    // One test on the likely path; NaN fails it and the next, and takes remainder's NaN.
+    if (is_own_image(d)) [[likely]]
+      return d;
     const double size = std::abs(d);
-    if (size < far) [[likely]]
-      return near_image(d, size, half);
+    if (size < 1.5 * Lx) return near_image(d, size);
     return std::remainder(d, Lx);
   }
+  /// image(d) is d itself: |d| ≤ Lx/2 (false for NaN).
+  [[nodiscard]] bool is_own_image(double d) const noexcept { return std::abs(d) <= 0.5 * Lx; }
 
  private:
-  /// remainder(d, Lx) for |d| < 3Lx/2: sign(d)·(|d| − Lx), both operations exact, which also
+  /// remainder(d, Lx) for Lx/2 < |d| < 3Lx/2: sign(d)·(|d| − Lx), both operations exact, which also
   /// gives remainder's zero its sign (that of d) at |d| = Lx.
-  [[nodiscard]] double near_image(double d, double size, double half) const noexcept {
-    return size > half ? (size - Lx) * std::copysign(1.0, d) : d;
+  [[nodiscard]] double near_image(double d, double size) const noexcept {
+    return (size - Lx) * std::copysign(1.0, d);
   }
 
  public:
