@@ -15,7 +15,9 @@ inline void cpu_relax() noexcept {
 #endif
 }
 
-constexpr unsigned kPausePolls = 4096;  // ~10 µs of pause before the first yield
+// Pauses before the first yield: ~10 µs where a pause takes a few cycles, 73 µs on the Zen 5
+// VMs here (17.8 ns a pause; a yield, a system call, 1.2 µs).
+constexpr unsigned kPausePolls = 4096;
 
 /// One poll's wait: a pause for the first kPausePolls polls, then a yield of the core.
 inline void pause_or_yield(unsigned polls) noexcept {

@@ -230,7 +230,13 @@ class Simulation {
   /// header comment), and rebuilds the lists at the current positions.
   void rebuild_neighbors() {
     const std::size_t n = geometry_.grain_count();
-    for (std::size_t i = 0; i < n; ++i) q_[i] = geometry_.box.wrap(q_[i]);
+    // Only what moves is stored: a store to every x would make each line of them this core's
+    // (on a team, the other member's grains' lines too; 131 → 29 µs a build at N = 64,000).
+    // wrap returns x itself when it is in [0, Lx), so the bits are those of storing all.
+    for (std::size_t i = 0; i < n; ++i) {
+      const double wrapped = geometry_.box.wrap(q_[i]);
+      if (!(wrapped == q_[i])) q_[i] = wrapped;
+    }
     if (sort_every_ > 0) {
       if (rebuilds_until_sort_ == 0) {
         sort_by_cell();
