@@ -97,7 +97,9 @@ TEST(Box, DisplacementIsBitwiseTheIeeeRemainderWithoutCallingIt) {
       // is_own_image() says the difference is not already its own minimum image.
       ASSERT_EQ(std::memcmp(&want, &image, sizeof want), 0) << "Lx " << Lx << ", image of " << x;
       ASSERT_EQ(box.is_own_image(x), std::abs(x) <= 0.5 * Lx) << "Lx " << Lx << ", d " << x;
-      if (box.is_own_image(x)) ASSERT_EQ(std::memcmp(&x, &image, sizeof x), 0) << "Lx " << Lx << ", d " << x;
+      if (box.is_own_image(x)) {
+        ASSERT_EQ(std::memcmp(&x, &image, sizeof x), 0) << "Lx " << Lx << ", d " << x;
+      }
     }
     EXPECT_FALSE(box.is_own_image(std::nan("")));  // so NaN takes image(), which keeps it NaN
     EXPECT_TRUE(std::isnan(box.image(std::nan(""))));
