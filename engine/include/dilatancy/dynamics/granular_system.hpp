@@ -121,8 +121,8 @@ class GranularSystem {
   /// (Views::xy) right after it, while its q is in cache, then before() on the entries after
   /// the grains, then the evaluation; true. On a team false, and nothing is done (evaluate_then
   /// is the team's). At N = 10⁶ the pair positions made in a pass of their own before the pair
-  /// loop made a one-thread step 2.7 % slower than none; made this way, 1.9 % faster
-  /// (docs/performance.md, "Session 17").
+  /// loop made a one-thread step 2.7 % slower than none; made this way, no slower within the
+  /// host's noise (docs/performance.md, "Session 17").
   bool evaluate_drifted(const state::Coords& q, const state::Coords& v, state::Coords& a, double /*t*/,
                         BeforeMember before, void* before_context) const {
     if (team_ != nullptr && team_->size() > 1) return false;
@@ -208,8 +208,8 @@ class GranularSystem {
     if (capture_acceleration_) captured_ = a;
   }
 
-  /// Grains per range of the one-thread evaluation's before() (evaluate_drifted): 16 KB of
-  /// each array, so a range's q is still in L1 when its pair positions are made.
+  /// Grains per range of the one-thread evaluation's before() (evaluate_drifted): 8 KB of each
+  /// block of q, v and a, so a range's q is still in L1 when its pair positions are made.
   static constexpr std::size_t kDriftRange = 1024;
 
   /// The grain blocks of one evaluation.
@@ -224,7 +224,7 @@ class GranularSystem {
   /// reads a pair's four coordinates as two 16-byte loads and subtracts x and y at once (the same
   /// IEEE operations on the same values, so the same bits). With this copy, made where q is made
   /// (make_member_state, evaluate_drifted), a one-thread step is 3.8 % faster at N = 4000 and
-  /// 1.9 % at 10⁶; velocities copied the same way for the second pass made it 1.5 % slower
+  /// no slower at 10⁶; velocities copied the same way for the second pass made it 1.5 % slower
   /// (docs/performance.md, "Session 17").
   static void pair_positions(const Views& g, std::size_t begin, std::size_t end) noexcept {
     const double* __restrict x = g.p.x.data();
