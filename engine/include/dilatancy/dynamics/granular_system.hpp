@@ -112,7 +112,7 @@ class GranularSystem {
   bool evaluate_then(const state::Coords& q, const state::Coords& v, state::Coords& a, double /*t*/,
                      AfterMember after, void* context, BeforeMember before = nullptr,
                      void* before_context = nullptr) const {
-    if (team_ == nullptr || team_->size() == 1) return false;
+    if (on_one_thread()) return false;
     evaluate(q, v, a, after, context, before, before_context);
     return true;
   }
@@ -125,7 +125,7 @@ class GranularSystem {
   /// host's noise (docs/performance.md, "Session 17").
   bool evaluate_drifted(const state::Coords& q, const state::Coords& v, state::Coords& a, double /*t*/,
                         BeforeMember before, void* before_context) const {
-    if (team_ != nullptr && team_->size() > 1) return false;
+    if (!on_one_thread()) return false;
     evaluate(q, v, a, nullptr, nullptr, before, before_context);
     return true;
   }
@@ -167,14 +167,11 @@ class GranularSystem {
     const Views g{state::components(q, n), state::components(v, n), state::components(a, n),
                   s.grains.radius.data(), pair_positions_for(n)};
     prepare_sums(n);
-    if (team_ == nullptr || team_->size() == 1) {
+    if (on_one_thread()) {
       const auto& gg = neighbors_.grain_pairs();
       if (before != nullptr) {
-        for (std::size_t begin = 0; begin < n; begin += kDriftRange) {
-          const std::size_t end = std::min(n, begin + kDriftRange);
-          before(before_context, begin, end, false);
-          pair_positions(g, begin, end);
-        }
+        for (std::size_t begin = 0; begin < n; begin += kDriftRange)
+          make_state(g, begin, std::min(n, begin + kDriftRange), before, before_context);
         before(before_context, 0, 0, true);
       } else {
         pair_positions(g, 0, n);
@@ -236,6 +233,17 @@ class GranularSystem {
     }
   }
 
+  /// The state of grains [begin, end): before() makes their q and v, then their pair positions
+  /// are copied while that q is in cache. On one thread by ranges, on a team by each member's
+  /// ranges (make_member_state).
+  [[gnu::always_inline]] static void make_state(const Views& g, std::size_t begin, std::size_t end, BeforeMember before,
+                         void* context) noexcept {
+    before(context, begin, end, false);
+    pair_positions(g, begin, end);
+  }
+
+  [[nodiscard]] bool on_one_thread() const noexcept { return team_ == nullptr || team_->size() == 1; }
+
   /// pair_positions_ sized for n grains, its grain 0 at the start of a cache line: the members
   /// of a team each write whole groups of kDriftGroup grains, 128 bytes, so that two never write
   /// one line.
@@ -254,13 +262,9 @@ class GranularSystem {
     const Split& sp = split_;
     const Member& m = sp.member[t];
     if (t == 0) before(context, 0, 0, true);  // the piston's entries: every member's walls read them
-    const auto make = [&](std::uint32_t begin, std::uint32_t end) {
-      before(context, begin, end, false);
-      pair_positions(g, begin, end);
-    };
-    for (const auto& [begin, end] : m.drift_first) make(begin, end);
+    for (const auto& [begin, end] : m.drift_first) make_state(g, begin, end, before, context);
     sp.mark[t].set(run);
-    for (const auto& [begin, end] : m.drift_then) make(begin, end);
+    for (const auto& [begin, end] : m.drift_then) make_state(g, begin, end, before, context);
     bool ready = true;
     for (std::size_t u = 0; u < t; ++u) ready = ready && sp.mark[u].is_set(run);
     if (ready) return 0.0;
