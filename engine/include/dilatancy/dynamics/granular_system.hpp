@@ -176,7 +176,7 @@ class GranularSystem {
       } else {
         pair_positions(g, 0, n);
       }
-      add_member(q, v, g, 0, static_cast<std::uint32_t>(n), gg.first.data(), gg.second.data(), gg.size());
+      add_member(q, v, g, 0, static_cast<std::uint32_t>(n), gg.first.data(), gg.second.data(), gg.size(), {});
       last_shared_ = 0;
     } else {
       update_split(g, n);
@@ -190,7 +190,7 @@ class GranularSystem {
         const auto start = std::chrono::steady_clock::now();
         // The time spent waiting for lower members is theirs, not this member's work.
         const double waited = before != nullptr ? make_member_state(g, t, run, before, before_context) : 0.0;
-        add_member(q, v, g, sp.cut[t], sp.cut[t + 1], m.first.data(), m.second.data(), m.first.size());
+        add_member(q, v, g, sp.cut[t], sp.cut[t + 1], m.first.data(), m.second.data(), m.first.size(), m.mixed);
         if (after != nullptr) after(context, t, sp.cut[t], sp.cut[t + 1]);
         m.timing.busy_seconds +=
             std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() - waited;
@@ -458,10 +458,12 @@ class GranularSystem {
   static constexpr std::size_t kLineDoubles = 8;
 
   /// A member's grain pairs: the force on i (first) and on j (second) each where the grain is
-  /// the member's (every grain when kWhole: one member), and the damping power into the
-  /// dissipation block of i, if i is its own. The partial sum of the block in hand is kept in a
-  /// register and stored when another block comes (flush() at the end): the same subtractions,
-  /// in the same order, as one read-modify-write each, without the chain through memory.
+  /// the member's (every grain when kWhole: a run of pairs between its own grains, or one
+  /// member), and the damping power into the dissipation block of i, if i is its own. The
+  /// partial sum of the block in hand is kept in a register and stored when another block comes
+  /// (flush() at the end): the same subtractions, in the same order, as one read-modify-write
+  /// each, without the chain through memory. as<k>() carries that partial sum on into a sink
+  /// of the other kind, for the next run of the member's list.
   template <bool kWhole>
   struct MemberSink {
     static constexpr std::uint32_t kNoBlock = 0xFFFFFFFFu;
@@ -492,23 +494,35 @@ class GranularSystem {
     void flush() {
       if (block != kNoBlock) block_dissipation[block * kLineDoubles] = partial;
     }
+    template <bool kOther>
+    [[nodiscard]] MemberSink<kOther> as() const noexcept {
+      return {lo, span, ax, ay, block_dissipation, block, partial};
+    }
   };
 
   /// The forces on the grains [lo, hi), complete: zeroed, their grain pairs (the count pairs
   /// (first[k], second[k]) that list one of them, in list order), their walls, the last pass.
+  /// `mixed`: the ranges of k, in order, outside which both grains of every pair are in
+  /// [lo, hi) (Member::mixed); only these ranges test each grain for being the member's.
   void add_member(const state::Coords& q, const state::Coords& v, const Views& g, std::uint32_t lo,
                   std::uint32_t hi, const std::uint32_t* first, const std::uint32_t* second,
-                  std::size_t count) const {
+                  std::size_t count, std::span<const std::pair<std::uint32_t, std::uint32_t>> mixed) const {
     if (lo >= hi) return;  // a member left without grains (fewer blocks than members)
     double* ax = g.acc.x.data();
     double* ay = g.acc.y.data();
     for (std::uint32_t i = lo; i < hi; ++i) ax[i] = ay[i] = 0.0;
     double* blocks = block_dissipation_.data();
     for (std::uint32_t b = lo / kDissipationBlock; b * kDissipationBlock < hi; ++b) blocks[b * kLineDoubles] = 0.0;
-    if (lo == 0 && hi == geometry_.grain_count())
-      for_each_grain_contact(g, first, second, 0, count, MemberSink<true>{lo, hi - lo, ax, ay, blocks}).flush();
-    else
-      for_each_grain_contact(g, first, second, 0, count, MemberSink<false>{lo, hi - lo, ax, ay, blocks}).flush();
+    // The runs between the mixed ranges, and the whole list of one member, take the sink that
+    // tests nothing: at N = 4000 on two threads the tests had cost 2.3 % of the pair loop.
+    MemberSink<true> own{lo, hi - lo, ax, ay, blocks};
+    std::size_t k = 0;
+    for (const auto& [begin, end] : mixed) {
+      own = for_each_grain_contact(g, first, second, k, begin, own);
+      own = for_each_grain_contact(g, first, second, begin, end, own.template as<false>()).template as<true>();
+      k = end;
+    }
+    for_each_grain_contact(g, first, second, k, count, own).flush();
     add_wall_contacts(q, v, g, lo, hi - lo);
     // Restrict pointers: the arrays do not overlap, so GCC vectorises the loop.
     const LastPass last = last_pass();
@@ -559,6 +573,9 @@ class GranularSystem {
   /// aligned: the members write theirs at once.
   struct alignas(64) Member {
     std::vector<std::uint32_t> first, second;
+    // The ranges of its list, in order, that hold its pairs with another member's grain: each
+    // such pair, and any run of fewer than kMixedGap pairs between two of them.
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> mixed;
     std::vector<double> work;       // per dissipation block: the work of this member's share of the pairs
     std::size_t shared = 0;         // its pairs whose other grain is another member's, counted once
     std::vector<std::uint8_t> reads;  // per group of kDriftGroup grains: 1 if its evaluation reads one
@@ -634,6 +651,10 @@ class GranularSystem {
     }
   }
 
+  /// Pairs between the member's own grains shorter than this, between two mixed pairs, stay in
+  /// one mixed range (Member::mixed): a few pairs cost less tested than another run's start.
+  static constexpr std::uint32_t kMixedGap = 64;
+
   /// Member t's list: every listed pair with a grain of its own, in list order.
   void fill_member_pairs(std::size_t t) const {
     const auto& gg = neighbors_.grain_pairs();
@@ -641,6 +662,7 @@ class GranularSystem {
     const std::vector<std::uint8_t>& owner = split_.owner;
     m.first.clear();
     m.second.clear();
+    m.mixed.clear();
     m.shared = 0;
     // Its own grains, and the grains of its pairs (its wall pairs are its own grains').
     // The cuts are multiples of kDissipationBlock, so of kDriftGroup: a member's groups are whole.
@@ -651,6 +673,14 @@ class GranularSystem {
       const std::uint32_t i = gg.first[k], j = gg.second[k];
       const std::uint8_t oi = owner[i / kDissipationBlock], oj = owner[j / kDissipationBlock];
       if (oi != t && oj != t) continue;
+      if (oi != oj) {
+        const auto at = static_cast<std::uint32_t>(m.first.size());
+        if (!m.mixed.empty() && at - m.mixed.back().second < kMixedGap) {
+          m.mixed.back().second = at + 1;
+        } else {
+          m.mixed.emplace_back(at, at + 1);
+        }
+      }
       m.first.push_back(i);
       m.second.push_back(j);
       m.shared += (oi == t && oj != t);
