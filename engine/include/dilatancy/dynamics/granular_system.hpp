@@ -638,13 +638,31 @@ class GranularSystem {
     double* work = split_.member[t].work.data();  // zeroed, one entry per block
     const scene::Box box = geometry_.box;
     const auto [begin, end] = parallel::block_of(gg.size(), members, t);
+    // The block in hand counts its listed and touching pairs in registers, with no branch on
+    // touching (about half the pairs, at random), and adds listed + kTouchingCost·touching at
+    // the next block: the same exact sum. An addition through memory at every pair, a branch
+    // on touching, had taken about 6 ns a pair (docs/performance.md, "Session 18").
+    constexpr std::uint32_t kNoBlock = 0xFFFFFFFFu;
+    std::uint32_t block = kNoBlock;
+    std::uint32_t listed = 0, touching = 0;
+    const auto flush = [&] {
+      if (block != kNoBlock)
+        work[block] += static_cast<double>(listed) + kTouchingCost * static_cast<double>(touching);
+    };
     for (std::size_t k = begin; k < end; ++k) {
       const std::uint32_t i = gg.first[k], j = gg.second[k];
       const double dx = box.dx(g.p.x[i], g.p.x[j]), dy = g.p.y[i] - g.p.y[j];
       const double reach = g.radius[i] + g.radius[j];
-      const bool touching = dx * dx + dy * dy < reach * reach;
-      work[std::min(i, j) / kDissipationBlock] += 1.0 + (touching ? kTouchingCost : 0.0);
+      const std::uint32_t b = std::min(i, j) / kDissipationBlock;
+      if (b != block) {
+        flush();
+        block = b;
+        listed = touching = 0;
+      }
+      ++listed;
+      touching += static_cast<std::uint32_t>(dx * dx + dy * dy < reach * reach);
     }
+    flush();
     for (const auto* walls : {&neighbors_.bottom_pairs(), &neighbors_.top_pairs()}) {
       const auto [wall_begin, wall_end] = parallel::block_of(walls->size(), members, t);
       for (std::size_t k = wall_begin; k < wall_end; ++k) work[walls->first[k] / kDissipationBlock] += 1.0 + kTouchingCost;
