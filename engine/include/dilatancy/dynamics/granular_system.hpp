@@ -176,7 +176,8 @@ class GranularSystem {
       } else {
         pair_positions(g, 0, n);
       }
-      add_member(q, v, g, 0, static_cast<std::uint32_t>(n), gg.first.data(), gg.second.data(), gg.size(), {});
+      const PairRun whole{gg.first.data(), gg.second.data(), gg.size(), {}};
+      add_member(q, v, g, 0, static_cast<std::uint32_t>(n), std::span(&whole, 1));
       last_shared_ = 0;
     } else {
       update_split(g, n);
@@ -190,7 +191,7 @@ class GranularSystem {
         const auto start = std::chrono::steady_clock::now();
         // The time spent waiting for lower members is theirs, not this member's work.
         const double waited = before != nullptr ? make_member_state(g, t, run, before, before_context) : 0.0;
-        add_member(q, v, g, sp.cut[t], sp.cut[t + 1], m.first.data(), m.second.data(), m.first.size(), m.mixed);
+        add_member(q, v, g, sp.cut[t], sp.cut[t + 1], m.runs);
         if (after != nullptr) after(context, t, sp.cut[t], sp.cut[t + 1]);
         m.timing.busy_seconds +=
             std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() - waited;
@@ -500,13 +501,21 @@ class GranularSystem {
     }
   };
 
-  /// The forces on the grains [lo, hi), complete: zeroed, their grain pairs (the count pairs
-  /// (first[k], second[k]) that list one of them, in list order), their walls, the last pass.
-  /// `mixed`: the ranges of k, in order, outside which both grains of every pair are in
-  /// [lo, hi) (Member::mixed); only these ranges test each grain for being the member's.
+  /// Consecutive pairs of a list, (first[k], second[k]) for k < count, and the ranges of k, in
+  /// order, outside which both grains of every pair are the member's (the mixed ranges: only
+  /// there is each grain tested for being the member's).
+  struct PairRun {
+    const std::uint32_t* first;
+    const std::uint32_t* second;
+    std::size_t count;
+    std::span<const std::pair<std::uint32_t, std::uint32_t>> mixed;
+  };
+
+  /// The forces on the grains [lo, hi), complete: zeroed, their grain pairs (the runs, one after
+  /// the other, hold the listed pairs with one of them, in list order), their walls, the last
+  /// pass.
   void add_member(const state::Coords& q, const state::Coords& v, const Views& g, std::uint32_t lo,
-                  std::uint32_t hi, const std::uint32_t* first, const std::uint32_t* second,
-                  std::size_t count, std::span<const std::pair<std::uint32_t, std::uint32_t>> mixed) const {
+                  std::uint32_t hi, std::span<const PairRun> runs) const {
     if (lo >= hi) return;  // a member left without grains (fewer blocks than members)
     double* ax = g.acc.x.data();
     double* ay = g.acc.y.data();
@@ -516,13 +525,17 @@ class GranularSystem {
     // The runs between the mixed ranges, and the whole list of one member, take the sink that
     // tests nothing: at N = 4000 on two threads the tests had cost 2.3 % of the pair loop.
     MemberSink<true> own{lo, hi - lo, ax, ay, blocks};
-    std::size_t k = 0;
-    for (const auto& [begin, end] : mixed) {
-      own = for_each_grain_contact(g, first, second, k, begin, own);
-      own = for_each_grain_contact(g, first, second, begin, end, own.template as<false>()).template as<true>();
-      k = end;
+    for (const PairRun& run : runs) {
+      std::size_t k = 0;
+      for (const auto& [begin, end] : run.mixed) {
+        own = for_each_grain_contact(g, run.first, run.second, k, begin, own);
+        own = for_each_grain_contact(g, run.first, run.second, begin, end, own.template as<false>())
+                  .template as<true>();
+        k = end;
+      }
+      own = for_each_grain_contact(g, run.first, run.second, k, run.count, own);
     }
-    for_each_grain_contact(g, first, second, k, count, own).flush();
+    own.flush();
     add_wall_contacts(q, v, g, lo, hi - lo);
     // Restrict pointers: the arrays do not overlap, so GCC vectorises the loop.
     const LastPass last = last_pass();
@@ -567,15 +580,40 @@ class GranularSystem {
     return totals;
   }
 
-  /// What one member of the team keeps between list builds: its listed grain pairs in list
-  /// order, filled by the member itself (so they sit in its core's cache), its scratch for the
-  /// work count, and how long its force evaluations took under the current cut. Cache-line
-  /// aligned: the members write theirs at once.
-  struct alignas(64) Member {
+  /// One member's pairs among one chunk's range of the list, in list order, and the ranges of
+  /// them that hold its pairs with another member's grain: each such pair, and any run of
+  /// fewer than kMixedGap pairs between two of them.
+  struct alignas(64) Segment {
     std::vector<std::uint32_t> first, second;
-    // The ranges of its list, in order, that hold its pairs with another member's grain: each
-    // such pair, and any run of fewer than kMixedGap pairs between two of them.
     std::vector<std::pair<std::uint32_t, std::uint32_t>> mixed;
+    std::size_t shared = 0;  // its pairs whose first grain is the member's and second is not
+    /// Appends the list's pairs [begin, end), mixed ones or not.
+    void append(const neighbor::PairIndices& list, std::size_t begin, std::size_t end, bool mixed_pairs) {
+      const auto at = static_cast<std::uint32_t>(first.size());
+      const auto until = static_cast<std::uint32_t>(at + (end - begin));
+      if (mixed_pairs) {
+        if (!mixed.empty() && at - mixed.back().second < kMixedGap) {
+          mixed.back().second = until;
+        } else {
+          mixed.emplace_back(at, until);
+        }
+      }
+      first.insert(first.end(), list.first.begin() + static_cast<std::ptrdiff_t>(begin),
+                   list.first.begin() + static_cast<std::ptrdiff_t>(end));
+      second.insert(second.end(), list.second.begin() + static_cast<std::ptrdiff_t>(begin),
+                    list.second.begin() + static_cast<std::ptrdiff_t>(end));
+    }
+  };
+
+  /// What one member of the team keeps between list builds: its listed grain pairs in list
+  /// order, most of them sorted by the member itself (so they sit in its core's cache), its
+  /// scratch for the work count, and how long its force evaluations took under the current cut.
+  /// Cache-line aligned: the members write theirs at once.
+  struct alignas(64) Member {
+    // from[c]: its listed pairs among those chunk c sorted (sort_member_pairs), written by
+    // chunk c; runs[c] points into from[c]. In chunk order they are its list, in list order.
+    std::vector<Segment> from;
+    std::vector<PairRun> runs;
     std::vector<double> work;       // per dissipation block: the work of this member's share of the pairs
     std::size_t shared = 0;         // its pairs whose other grain is another member's, counted once
     std::vector<std::uint8_t> reads;  // per group of kDriftGroup grains: 1 if its evaluation reads one
@@ -670,40 +708,74 @@ class GranularSystem {
   }
 
   /// Pairs between the member's own grains shorter than this, between two mixed pairs, stay in
-  /// one mixed range (Member::mixed): a few pairs cost less tested than another run's start.
+  /// one mixed range (Segment::mixed): a few pairs cost less tested than another run's start.
   static constexpr std::uint32_t kMixedGap = 64;
 
-  /// Member t's list: every listed pair with a grain of its own, in list order.
-  void fill_member_pairs(std::size_t t) const {
+  /// Chunk c's part of the members' lists: the pairs of the c-th of equal ranges of the list,
+  /// each into the segment from[c] of the member of each of its grains, in list order. So every
+  /// pair is read once (the chunks of a list build sit mostly in the core that searched them)
+  /// and a member's list is its segments in chunk order. Consecutive pairs of the same members
+  /// go as one run, copied at once. Each member had read the whole list, a pair at a time: at
+  /// N = 4000 on two threads 17-20 us a list build, 12.3 us sorted a pair at a time, 9.6 us by
+  /// runs; at N = 64,000 443-456 us, now 355-394 (docs/performance.md, "Session 18").
+  void sort_member_pairs(std::size_t c, std::size_t chunks) const {
     const auto& gg = neighbors_.grain_pairs();
+    const std::uint8_t* owner = split_.owner.data();
+    std::array<Segment*, parallel::ThreadTeam::kMaxSize> into{};
+    for (std::size_t u = 0; u < split_.member.size(); ++u) {
+      Segment& seg = split_.member[u].from[c];
+      seg.first.clear();
+      seg.second.clear();
+      seg.mixed.clear();
+      seg.shared = 0;
+      into[u] = &seg;
+    }
+    const auto [begin, end] = parallel::block_of(gg.size(), chunks, c);
+    if (begin >= end) return;
+    const auto owners_of = [&](std::size_t k) {
+      return std::pair{owner[gg.first[k] / kDissipationBlock], owner[gg.second[k] / kDissipationBlock]};
+    };
+    std::size_t run = begin;
+    auto [run_i, run_j] = owners_of(begin);
+    const auto flush = [&](std::size_t until) {
+      if (run_i == run_j) {
+        into[run_i]->append(gg, run, until, false);
+      } else {
+        into[run_i]->append(gg, run, until, true);
+        into[run_i]->shared += until - run;
+        into[run_j]->append(gg, run, until, true);
+      }
+    };
+    for (std::size_t k = begin + 1; k < end; ++k) {
+      const auto [oi, oj] = owners_of(k);
+      if (oi == run_i && oj == run_j) [[likely]] continue;
+      flush(k);
+      run = k;
+      run_i = oi;
+      run_j = oj;
+    }
+    flush(end);
+  }
+
+  /// Member t's list from its segments, and the groups its evaluation reads: its own grains',
+  /// and those of the other grain of its mixed pairs (its wall pairs are its own grains').
+  void fill_member_pairs(std::size_t t) const {
     Member& m = split_.member[t];
-    const std::vector<std::uint8_t>& owner = split_.owner;
-    m.first.clear();
-    m.second.clear();
-    m.mixed.clear();
     m.shared = 0;
-    // Its own grains, and the grains of its pairs (its wall pairs are its own grains').
+    m.runs.clear();
     // The cuts are multiples of kDissipationBlock, so of kDriftGroup: a member's groups are whole.
     m.reads.assign((geometry_.grain_count() + kDriftGroup - 1) / kDriftGroup, 0);
     std::fill(m.reads.begin() + split_.cut[t] / kDriftGroup,
               m.reads.begin() + (split_.cut[t + 1] + kDriftGroup - 1) / kDriftGroup, std::uint8_t{1});
-    for (std::size_t k = 0; k < gg.size(); ++k) {
-      const std::uint32_t i = gg.first[k], j = gg.second[k];
-      const std::uint8_t oi = owner[i / kDissipationBlock], oj = owner[j / kDissipationBlock];
-      if (oi != t && oj != t) continue;
-      if (oi != oj) {
-        const auto at = static_cast<std::uint32_t>(m.first.size());
-        if (!m.mixed.empty() && at - m.mixed.back().second < kMixedGap) {
-          m.mixed.back().second = at + 1;
-        } else {
-          m.mixed.emplace_back(at, at + 1);
+    for (const Segment& seg : m.from) {
+      m.shared += seg.shared;
+      m.runs.push_back({seg.first.data(), seg.second.data(), seg.first.size(), seg.mixed});
+      for (const auto& [begin, end] : seg.mixed) {
+        for (std::uint32_t k = begin; k < end; ++k) {
+          m.reads[seg.first[k] / kDriftGroup] = 1;
+          m.reads[seg.second[k] / kDriftGroup] = 1;
         }
       }
-      m.first.push_back(i);
-      m.second.push_back(j);
-      m.shared += (oi == t && oj != t);
-      m.reads[i / kDriftGroup] = 1;
-      m.reads[j / kDriftGroup] = 1;
     }
   }
 
@@ -781,6 +853,8 @@ class GranularSystem {
     }
     for (Member& m : sp.member) m.timing = {};  // the new cut's clock starts
     for (std::size_t b = 0; b < n_blocks; ++b) sp.member[sp.owner[b]].timing.modeled_work += sp.work[b];
+    for (Member& m : sp.member) m.from.resize(members);
+    team_->run(members, [&](std::size_t c) { sort_member_pairs(c, members); });
     team_->run(members, [&](std::size_t u) { fill_member_pairs(u); });
     sp.shared = 0;
     for (const Member& m : sp.member) sp.shared += m.shared;
