@@ -88,16 +88,34 @@ void VerletList::rebuild(const state::Coords& q, const state::Grains& grains, co
       grains_before += cells_.grains_in(c).size();
     }
     chunk_pairs_.resize(chunks);
-    team_->run(chunks, [&](std::size_t chunk) {
-      collect_grain_pairs(q, grains, cut[chunk], cut[chunk + 1], chunk_runs_[chunk],
-                          chunk == 0 ? pairs_.grains : chunk_pairs_[chunk]);
-    });
-    PairIndices& out = pairs_.grains;
-    for (std::size_t k = 1; k < chunks; ++k) {
-      const PairIndices& part = chunk_pairs_[k];
-      out.first.insert(out.first.end(), part.first.begin(), part.first.end());
-      out.second.insert(out.second.end(), part.second.begin(), part.second.end());
+    if (search_marks_count_ < chunks) {
+      search_marks_ = std::make_unique<parallel::ChunkMark[]>(chunks);
+      search_marks_count_ = chunks;
     }
+    const std::uint64_t run = ++search_runs_;
+    // Each chunk ≥ 1 appends its part itself, once the chunk before it has appended its own:
+    // so the list's lines of each part are in the cache of the core that searched it, where
+    // the members' lists are then sorted from it (GranularSystem). Appended by the caller
+    // after the run, they were all the caller's: at N = 64,000 on two threads the join took
+    // 250-300 us and the worker read its half back at 2.6 GB/s (docs/performance.md,
+    // "Session 18"). A chunk waits only for an earlier one, as the team requires, and sets its
+    // mark even when it throws (the run then rethrows), so that no later chunk waits forever.
+    team_->run(chunks, [&](std::size_t chunk) {
+      struct MarkOnExit {
+        parallel::ChunkMark& mark;
+        std::uint64_t run;
+        ~MarkOnExit() { mark.set(run); }
+      } const appended{search_marks_[chunk], run};
+      PairIndices& out = pairs_.grains;
+      collect_grain_pairs(q, grains, cut[chunk], cut[chunk + 1], chunk_runs_[chunk],
+                          chunk == 0 ? out : chunk_pairs_[chunk]);
+      if (chunk > 0) {
+        search_marks_[chunk - 1].wait(run);
+        const PairIndices& part = chunk_pairs_[chunk];
+        out.first.insert(out.first.end(), part.first.begin(), part.first.end());
+        out.second.insert(out.second.end(), part.second.begin(), part.second.end());
+      }
+    });
   }
 
   collect_wall_pairs(q, grains, bottom, 0.0, 0.0, r_max, pairs_.bottom);

@@ -16,6 +16,7 @@
 /// largest so far.
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "dilatancy/neighbor/cell_list.hpp"
@@ -138,6 +139,9 @@ class VerletList {
   std::vector<std::size_t> cell_cuts_;       // chunk c searches cells [cut c, cut c+1)
   std::vector<PairIndices> chunk_pairs_;     // chunks ≥ 1: their part of the grain pairs
   std::vector<CandidateRun> chunk_runs_;     // per chunk: its search's buffer
+  std::unique_ptr<parallel::ChunkMark[]> search_marks_;  // per chunk: its part is in pairs_.grains
+  std::size_t search_marks_count_ = 0;
+  std::uint64_t search_runs_ = 0;            // team searches so far: the marks' run number
   scene::Box box_{1.0};
   CellList cells_;
   RowBuckets buckets_;
