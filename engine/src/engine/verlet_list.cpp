@@ -69,13 +69,21 @@ void VerletList::rebuild(const state::Coords& q, const state::Grains& grains, co
                             "periodic images of another)");
 
   box_ = box;
+  complete_ = false;  // until the end: a build that throws leaves lists that is_stale refuses
   // n == 0 still gets a valid (empty) grid; the range only has to be positive.
   cells_.rebuild(q, n, box, n == 0 ? 1.0 : 2.0 * r_max + skin_);
 
   const std::size_t chunks = team_ == nullptr ? 1 : team_->size();
   chunk_runs_.resize(chunks);
+  bucket_row(bottom, 0.0, r_max, bottom_buckets_);
+  bucket_row(top, piston_x_offset, r_max, top_buckets_);
   if (chunks == 1) {
     collect_grain_pairs(q, grains, 0, cells_.cell_count(), chunk_runs_[0], pairs_.grains);
+    pairs_.bottom.clear();
+    pairs_.top.clear();
+    collect_wall_pairs(q, grains, bottom, bottom_buckets_, 0.0, 0, n, pairs_.bottom);
+    collect_wall_pairs(q, grains, top, top_buckets_, piston_y, 0, n, pairs_.top);
+    q_built_.assign(q.begin(), q.end());
   } else {
     // Chunk c collects the pairs met from its run of cells (about n/chunks grains each) into
     // its own list; joined in chunk order they are the one-thread list, pair for pair.
@@ -88,11 +96,15 @@ void VerletList::rebuild(const state::Coords& q, const state::Grains& grains, co
       grains_before += cells_.grains_in(c).size();
     }
     chunk_pairs_.resize(chunks);
+    chunk_walls_.resize(chunks);
     if (search_marks_count_ < chunks) {
       search_marks_ = std::make_unique<parallel::ChunkMark[]>(chunks);
       search_marks_count_ = chunks;
     }
     const std::uint64_t run = ++search_runs_;
+    q_built_.resize(q.size());
+    pairs_.bottom.clear();
+    pairs_.top.clear();
     // Each chunk ≥ 1 appends its part itself, once the chunk before it has appended its own:
     // so the list's lines of each part are in the cache of the core that searched it, where
     // the members' lists are then sorted from it (GranularSystem). Appended by the caller
@@ -109,23 +121,38 @@ void VerletList::rebuild(const state::Coords& q, const state::Grains& grains, co
       PairIndices& out = pairs_.grains;
       collect_grain_pairs(q, grains, cut[chunk], cut[chunk + 1], chunk_runs_[chunk],
                           chunk == 0 ? out : chunk_pairs_[chunk]);
+      // Its grains' wall pairs (grouped by grain, so the chunks' parts joined in order are the
+      // one-thread lists) and their q⁰, where the check's first pass will read them
+      // (grains_of). On the caller after the run they took 160 and 130 us at N = 64,000.
+      const auto [first_grain, end_grain] = parallel::grains_of(grain_cut_, n, chunks, chunk);
+      WallParts& walls = chunk_walls_[chunk];
+      walls.bottom.clear();
+      walls.top.clear();
+      collect_wall_pairs(q, grains, bottom, bottom_buckets_, 0.0, first_grain, end_grain,
+                         chunk == 0 ? pairs_.bottom : walls.bottom);
+      collect_wall_pairs(q, grains, top, top_buckets_, piston_y, first_grain, end_grain,
+                         chunk == 0 ? pairs_.top : walls.top);
+      std::copy(q.begin() + first_grain, q.begin() + end_grain, q_built_.begin() + first_grain);
+      std::copy(q.begin() + n + first_grain, q.begin() + n + end_grain, q_built_.begin() + n + first_grain);
       if (chunk > 0) {
         search_marks_[chunk - 1].wait(run);
-        const PairIndices& part = chunk_pairs_[chunk];
-        out.first.insert(out.first.end(), part.first.begin(), part.first.end());
-        out.second.insert(out.second.end(), part.second.begin(), part.second.end());
+        const auto append = [](PairIndices& to, const PairIndices& part) {
+          to.first.insert(to.first.end(), part.first.begin(), part.first.end());
+          to.second.insert(to.second.end(), part.second.begin(), part.second.end());
+        };
+        append(out, chunk_pairs_[chunk]);
+        append(pairs_.bottom, walls.bottom);
+        append(pairs_.top, walls.top);
       }
     });
+    std::copy(q.begin() + 2 * n, q.end(), q_built_.begin() + 2 * n);  // the entries after the grains'
   }
 
-  collect_wall_pairs(q, grains, bottom, 0.0, 0.0, r_max, pairs_.bottom);
-  collect_wall_pairs(q, grains, top, piston_x_offset, piston_y, r_max, pairs_.top);
-
-  q_built_.assign(q.begin(), q.end());
   grain_count_built_ = n;
   piston_x_built_ = piston_x_offset;
   piston_y_built_ = piston_y;
   ++rebuilds_;
+  complete_ = true;
 }
 
 void VerletList::collect_grain_pairs(const state::Coords& q, const state::Grains& grains, std::size_t cell_begin,
@@ -196,42 +223,42 @@ void VerletList::collect_grain_pairs(const state::Coords& q, const state::Grains
   out.second.resize(count);
 }
 
-void VerletList::collect_wall_pairs(const state::Coords& q, const state::Grains& grains,
-                                    const scene::WallRow& row, double x_offset, double y_row,
-                                    double max_grain_radius, PairIndices& out) {
-  out.clear();
-  if (row.size() == 0 || grains.size() == 0) return;
-  const double r_wall = scene::max_radius(row);
-  RowBuckets& b = buckets_;
-  const double reach_max = (max_grain_radius + r_wall + skin_) * (1.0 + kColumnMargin);  // [σ1]
+void VerletList::bucket_row(const scene::WallRow& row, double x_offset, double max_grain_radius,
+                            RowBuckets& b) const {
+  b.x_offset = x_offset;
+  if (row.size() == 0) return;
+  const double reach_max = (max_grain_radius + scene::max_radius(row) + skin_) * (1.0 + kColumnMargin);  // [σ1]
   const double fit = std::floor(box_.Lx / reach_max);
   b.columns = std::clamp<std::size_t>(fit >= 1.0 ? static_cast<std::size_t>(std::min(fit, 1e9)) : 1, 1,
                                       row.size());
   while (b.columns > 1 && box_.Lx / static_cast<double>(b.columns) < reach_max) --b.columns;
   b.width = box_.Lx / static_cast<double>(b.columns);
-  const auto column_of = [&](double x) {
-    return std::min(b.columns - 1, static_cast<std::size_t>(box_.wrap(x) / b.width));
-  };
-
   // Counting sort of the disks by column, as in the cell list.
   b.start.assign(b.columns + 1, 0);
   b.disks.resize(row.size());
   b.column_of_disk.resize(row.size());
   for (std::size_t w = 0; w < row.size(); ++w) {
-    b.column_of_disk[w] = static_cast<std::uint32_t>(column_of(row.x[w] + x_offset));
+    b.column_of_disk[w] = static_cast<std::uint32_t>(b.column_of(box_, row.x[w] + x_offset));
     ++b.start[b.column_of_disk[w]];
   }
   for (std::size_t c = 1; c < b.columns; ++c) b.start[c] += b.start[c - 1];
   for (std::size_t w = row.size(); w-- > 0;) b.disks[--b.start[b.column_of_disk[w]]] = static_cast<std::uint32_t>(w);
   b.start[b.columns] = static_cast<std::uint32_t>(row.size());
+}
 
+void VerletList::collect_wall_pairs(const state::Coords& q, const state::Grains& grains, const scene::WallRow& row,
+                                    const RowBuckets& b, double y_row, std::size_t begin, std::size_t end,
+                                    PairIndices& out) const {
+  if (row.size() == 0) return;
+  const double r_wall = scene::max_radius(row);
+  const double x_offset = b.x_offset;
   const std::size_t n = grains.size();
   const auto p = state::components(q, n);
   const auto& R = grains.radius;
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t i = begin; i < end; ++i) {
     const double dy = p.y[i] - y_row;  // [σ1]
     if (!(std::abs(dy) < R[i] + r_wall + skin_)) continue;  // most grains: far from this wall
-    const std::size_t c = column_of(p.x[i]);
+    const std::size_t c = b.column_of(box_, p.x[i]);
     std::size_t cols[3] = {c, 0, 0};
     std::size_t n_cols = 1;
     if (b.columns >= 2) cols[n_cols++] = (c + 1) % b.columns;
@@ -318,7 +345,7 @@ VerletList::PlainLookahead VerletList::plain_lookahead(const state::Coords& q, c
 bool VerletList::stale_at(const state::Coords& q, const state::Coords* v, double dt,
                           double piston_x_offset, double piston_y, double margin,
                           const PlainLookahead* ahead) const noexcept {
-  if (rebuilds_ == 0 || q.size() != q_built_.size()) return true;
+  if (!complete_ || rebuilds_ == 0 || q.size() != q_built_.size()) return true;
   const double piston_moved =
       std::hypot(box_.dx(piston_x_offset, piston_x_built_), piston_y - piston_y_built_);  // [σ1]
   const double limit = std::min(0.5 * skin_, skin_ - piston_moved) - margin;               // [σ1]

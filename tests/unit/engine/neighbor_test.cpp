@@ -418,7 +418,7 @@ TEST(VerletList, StaleBeforeTheFirstBuildAndWhenTheGrainCountChanges) {
 // the cell list's walk, in its order, kept by within(): bit-for-bit results rest on it. Scenes
 // with empty cells, with many grains a cell (phi = 6: heaps of overlapping disks, longer runs
 // than the buffers held before), unwrapped positions, one to three columns, and on teams that
-// cut the cells.
+// cut the cells: there also the wall pairs and the build's positions, as on one thread.
 TEST(VerletList, GrainPairsAreTheCellWalksInItsOrder) {
   struct Case {
     std::uint64_t seed;
@@ -426,6 +426,7 @@ TEST(VerletList, GrainPairsAreTheCellWalksInItsOrder) {
     double Lx, phi;
   };
   const double skin = 0.3;
+  std::size_t wall_pairs = 0;
   for (const Case c : {Case{21, 400, 20.0, 0.8}, Case{22, 300, 10.0, 6.0}, Case{23, 50, 30.0, 0.05},
                        Case{24, 40, 3.5, 0.8}, Case{25, 120, 5.5, 2.0}, Case{26, 1, 10.0, 0.8}}) {
     Scene s = random_scene(c.seed, c.n, c.Lx, c.phi);
@@ -439,6 +440,9 @@ TEST(VerletList, GrainPairsAreTheCellWalksInItsOrder) {
       const double reach = s.grains.radius[i] + s.grains.radius[j] + skin;
       if (nb::within(s.box.dx(p.x[i], p.x[j]), p.y[i] - p.y[j], reach)) expected.push_back(i, j);
     });
+    nb::VerletList alone(skin);  // the wall pairs and the build's positions on one thread
+    alone.rebuild(s.q, s.grains, s.box, s.bottom, s.top, s.X, s.Y);
+    wall_pairs += alone.bottom_pairs().size() + alone.top_pairs().size();
     for (const std::size_t threads : {1, 2, 3}) {
       dilatancy::parallel::ThreadTeam team(threads);
       nb::VerletList list(skin);
@@ -447,9 +451,18 @@ TEST(VerletList, GrainPairsAreTheCellWalksInItsOrder) {
         list.rebuild(s.q, s.grains, s.box, s.bottom, s.top, s.X, s.Y);
         ASSERT_EQ(list.grain_pairs().first, expected.first) << "seed " << c.seed << ", " << threads << " threads";
         ASSERT_EQ(list.grain_pairs().second, expected.second) << "seed " << c.seed << ", " << threads << " threads";
+        // The chunks collect their grains' wall pairs and copy their positions themselves.
+        for (const auto& [on_team, one] : {std::pair{&list.bottom_pairs(), &alone.bottom_pairs()},
+                                           std::pair{&list.top_pairs(), &alone.top_pairs()}}) {
+          ASSERT_EQ(on_team->first, one->first) << "seed " << c.seed << ", " << threads << " threads";
+          ASSERT_EQ(on_team->second, one->second) << "seed " << c.seed << ", " << threads << " threads";
+        }
+        ASSERT_EQ(list.built_positions(), s.q) << "seed " << c.seed << ", " << threads << " threads";
+        ASSERT_FALSE(list.is_stale(s.q, s.X, s.Y));
       }
     }
   }
+  EXPECT_GT(wall_pairs, 0u);  // the cases do reach the walls
 }
 
 TEST(VerletList, RebuildReusesItsBuffers) {
@@ -486,6 +499,26 @@ void expect_error(F&& f, const std::string& key) {
     ADD_FAILURE() << "no error; expected one naming " << key;
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+  }
+}
+
+// A build that throws part way (a grain's position is not finite: the cell list refuses it,
+// after the box was taken) leaves lists that the check calls stale, even where the last good
+// build's positions would pass.
+TEST(VerletList, ABuildThatThrowsLeavesListsTheCheckRefuses) {
+  Scene s = random_scene(14, 100, 10.0);
+  for (const std::size_t threads : {1, 2}) {
+    dilatancy::parallel::ThreadTeam team(threads);
+    nb::VerletList list(0.3);
+    list.set_team(&team);
+    list.rebuild(s.q, s.grains, s.box, s.bottom, s.top, s.X, s.Y);
+    ASSERT_FALSE(list.is_stale(s.q, s.X, s.Y));
+    st::Coords q = s.q;
+    q[5] = std::nan("");
+    EXPECT_THROW(list.rebuild(q, s.grains, s.box, s.bottom, s.top, s.X, s.Y), dilatancy::core::NumericalError);
+    EXPECT_TRUE(list.is_stale(s.q, s.X, s.Y)) << threads << " threads";
+    list.rebuild(s.q, s.grains, s.box, s.bottom, s.top, s.X, s.Y);
+    EXPECT_FALSE(list.is_stale(s.q, s.X, s.Y)) << threads << " threads";
   }
 }
 

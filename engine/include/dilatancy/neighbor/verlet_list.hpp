@@ -14,6 +14,7 @@
 /// Storage is flat (NeighborPairs: two uint32 arrays per class) and every buffer is reused, so
 /// after the first builds a rebuild allocates only if the number of pairs grows past its
 /// largest so far.
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -111,9 +112,13 @@ class VerletList {
   struct RowBuckets {
     std::size_t columns = 1;
     double width = 0.0;               // [σ1]
+    double x_offset = 0.0;            // the row's disks at x_w + x_offset [σ1]
     std::vector<std::uint32_t> start;  // column c holds disks[start[c] .. start[c+1])
     std::vector<std::uint32_t> disks;
     std::vector<std::uint32_t> column_of_disk;
+    [[nodiscard]] std::size_t column_of(const scene::Box& box, double x) const noexcept {
+      return std::min(columns - 1, static_cast<std::size_t>(box.wrap(x) / width));
+    }
   };
 
   /// One cell's candidates in the order the search meets them: the cell's own grains, then
@@ -127,8 +132,13 @@ class VerletList {
   void collect_grain_pairs(const state::Coords& q, const state::Grains& grains, std::size_t cell_begin,
                            std::size_t cell_end, CandidateRun& run, PairIndices& out) const;
 
+  /// Buckets the row's disks (at x_w + x_offset) by column.
+  void bucket_row(const scene::WallRow& row, double x_offset, double max_grain_radius, RowBuckets& b) const;
+  /// Appends to `out` the pairs of grains [begin, end) with the row's disks (bucketed in b, the
+  /// row at height y_row), grouped by grain in ascending order.
   void collect_wall_pairs(const state::Coords& q, const state::Grains& grains, const scene::WallRow& row,
-                          double x_offset, double y_row, double max_grain_radius, PairIndices& out);
+                          const RowBuckets& b, double y_row, std::size_t begin, std::size_t end,
+                          PairIndices& out) const;
 
   [[nodiscard]] bool stale_at(const state::Coords& q, const state::Coords* v, double dt,
                               double piston_x_offset, double piston_y, double margin,
@@ -144,13 +154,19 @@ class VerletList {
   std::uint64_t search_runs_ = 0;            // team searches so far: the marks' run number
   scene::Box box_{1.0};
   CellList cells_;
-  RowBuckets buckets_;
+  RowBuckets bottom_buckets_, top_buckets_;
+  /// Chunks ≥ 1: their part of the wall pairs.
+  struct WallParts {
+    PairIndices bottom, top;
+  };
+  std::vector<WallParts> chunk_walls_;
   NeighborPairs pairs_;
   state::Coords q_built_;           // q⁰
   std::size_t grain_count_built_ = 0;
   double piston_x_built_ = 0.0;     // [σ1] X⁰
   double piston_y_built_ = 0.0;     // [σ1] Y⁰
   std::uint64_t rebuilds_ = 0;
+  bool complete_ = false;           // the last build ran to its end
 };
 
 }  // namespace dilatancy::neighbor
