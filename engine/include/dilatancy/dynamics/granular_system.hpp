@@ -513,8 +513,10 @@ class GranularSystem {
 
   /// The forces on the grains [lo, hi), complete: zeroed, their grain pairs (the runs, one after
   /// the other, hold the listed pairs with one of them, in list order), their walls, the last
-  /// pass.
-  void add_member(const state::Coords& q, const state::Coords& v, const Views& g, std::uint32_t lo,
+  /// pass. At a cache line's start, like the pair loop: where the linker put it after this
+  /// session's other changes, its loops made a one-thread step at N = 4000 1.3-2.5 % slower,
+  /// the pair loop's code unchanged (docs/performance.md, "Session 18").
+  [[gnu::aligned(64)]] void add_member(const state::Coords& q, const state::Coords& v, const Views& g, std::uint32_t lo,
                   std::uint32_t hi, std::span<const PairRun> runs) const {
     if (lo >= hi) return;  // a member left without grains (fewer blocks than members)
     double* ax = g.acc.x.data();
