@@ -738,7 +738,9 @@ class GranularSystem {
       return std::pair{owner[gg.first[k] / kDissipationBlock], owner[gg.second[k] / kDissipationBlock]};
     };
     std::size_t run = begin;
-    auto [run_i, run_j] = owners_of(begin);
+    // Plain variables, not a structured binding: C++20 lets a lambda capture a binding, but
+    // clang 14 (the sanitizer build) does not.
+    std::uint8_t run_i = owners_of(begin).first, run_j = owners_of(begin).second;
     const auto flush = [&](std::size_t until) {
       if (run_i == run_j) {
         into[run_i]->append(gg, run, until, false);
