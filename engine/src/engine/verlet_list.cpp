@@ -77,10 +77,10 @@ void VerletList::rebuild(const state::Coords& q, const state::Grains& grains, co
   chunk_runs_.resize(chunks);
   bucket_row(bottom, 0.0, r_max, bottom_buckets_);
   bucket_row(top, piston_x_offset, r_max, top_buckets_);
+  pairs_.bottom.clear();
+  pairs_.top.clear();
   if (chunks == 1) {
     collect_grain_pairs(q, grains, 0, cells_.cell_count(), chunk_runs_[0], pairs_.grains);
-    pairs_.bottom.clear();
-    pairs_.top.clear();
     collect_wall_pairs(q, grains, bottom, bottom_buckets_, 0.0, 0, n, pairs_.bottom);
     collect_wall_pairs(q, grains, top, top_buckets_, piston_y, 0, n, pairs_.top);
     q_built_.assign(q.begin(), q.end());
@@ -96,15 +96,12 @@ void VerletList::rebuild(const state::Coords& q, const state::Grains& grains, co
       grains_before += cells_.grains_in(c).size();
     }
     chunk_pairs_.resize(chunks);
-    chunk_walls_.resize(chunks);
     if (search_marks_count_ < chunks) {
       search_marks_ = std::make_unique<parallel::ChunkMark[]>(chunks);
       search_marks_count_ = chunks;
     }
     const std::uint64_t run = ++search_runs_;
     q_built_.resize(q.size());
-    pairs_.bottom.clear();
-    pairs_.top.clear();
     // Each chunk ≥ 1 appends its part itself, once the chunk before it has appended its own:
     // so the list's lines of each part are in the cache of the core that searched it, where
     // the members' lists are then sorted from it (GranularSystem). Appended by the caller
@@ -118,31 +115,26 @@ void VerletList::rebuild(const state::Coords& q, const state::Grains& grains, co
         std::uint64_t run;
         ~MarkOnExit() { mark.set(run); }
       } const appended{search_marks_[chunk], run};
-      PairIndices& out = pairs_.grains;
-      collect_grain_pairs(q, grains, cut[chunk], cut[chunk + 1], chunk_runs_[chunk],
-                          chunk == 0 ? out : chunk_pairs_[chunk]);
+      // Chunk 0 writes the lists themselves, the others their own parts.
+      NeighborPairs& part = chunk == 0 ? pairs_ : chunk_pairs_[chunk];
+      if (chunk > 0) {
+        part.bottom.clear();
+        part.top.clear();
+      }
+      collect_grain_pairs(q, grains, cut[chunk], cut[chunk + 1], chunk_runs_[chunk], part.grains);
       // Its grains' wall pairs (grouped by grain, so the chunks' parts joined in order are the
       // one-thread lists) and their q⁰, where the check's first pass will read them
       // (grains_of). On the caller after the run they took 160 and 130 us at N = 64,000.
       const auto [first_grain, end_grain] = parallel::grains_of(grain_cut_, n, chunks, chunk);
-      WallParts& walls = chunk_walls_[chunk];
-      walls.bottom.clear();
-      walls.top.clear();
-      collect_wall_pairs(q, grains, bottom, bottom_buckets_, 0.0, first_grain, end_grain,
-                         chunk == 0 ? pairs_.bottom : walls.bottom);
-      collect_wall_pairs(q, grains, top, top_buckets_, piston_y, first_grain, end_grain,
-                         chunk == 0 ? pairs_.top : walls.top);
+      collect_wall_pairs(q, grains, bottom, bottom_buckets_, 0.0, first_grain, end_grain, part.bottom);
+      collect_wall_pairs(q, grains, top, top_buckets_, piston_y, first_grain, end_grain, part.top);
       std::copy(q.begin() + first_grain, q.begin() + end_grain, q_built_.begin() + first_grain);
       std::copy(q.begin() + n + first_grain, q.begin() + n + end_grain, q_built_.begin() + n + first_grain);
       if (chunk > 0) {
         search_marks_[chunk - 1].wait(run);
-        const auto append = [](PairIndices& to, const PairIndices& part) {
-          to.first.insert(to.first.end(), part.first.begin(), part.first.end());
-          to.second.insert(to.second.end(), part.second.begin(), part.second.end());
-        };
-        append(out, chunk_pairs_[chunk]);
-        append(pairs_.bottom, walls.bottom);
-        append(pairs_.top, walls.top);
+        pairs_.grains.append(part.grains);
+        pairs_.bottom.append(part.bottom);
+        pairs_.top.append(part.top);
       }
     });
     std::copy(q.begin() + 2 * n, q.end(), q_built_.begin() + 2 * n);  // the entries after the grains'

@@ -525,7 +525,8 @@ class GranularSystem {
     double* blocks = block_dissipation_.data();
     for (std::uint32_t b = lo / kDissipationBlock; b * kDissipationBlock < hi; ++b) blocks[b * kLineDoubles] = 0.0;
     // The runs between the mixed ranges, and the whole list of one member, take the sink that
-    // tests nothing: at N = 4000 on two threads the tests had cost 2.3 % of the pair loop.
+    // tests nothing: the tested sink, forced on one thread at N = 4000, cost 2.3 % of the pair
+    // loop.
     MemberSink<true> own{lo, hi - lo, ax, ay, blocks};
     for (const PairRun& run : runs) {
       std::size_t k = 0;
@@ -586,12 +587,17 @@ class GranularSystem {
   /// them that hold its pairs with another member's grain: each such pair, and any run of
   /// fewer than kMixedGap pairs between two of them.
   struct alignas(64) Segment {
-    std::vector<std::uint32_t> first, second;
+    neighbor::PairIndices pairs;
     std::vector<std::pair<std::uint32_t, std::uint32_t>> mixed;
     std::size_t shared = 0;  // its pairs whose first grain is the member's and second is not
+    void clear() noexcept {
+      pairs.clear();
+      mixed.clear();
+      shared = 0;
+    }
     /// Appends the list's pairs [begin, end), mixed ones or not.
     void append(const neighbor::PairIndices& list, std::size_t begin, std::size_t end, bool mixed_pairs) {
-      const auto at = static_cast<std::uint32_t>(first.size());
+      const auto at = static_cast<std::uint32_t>(pairs.size());
       const auto until = static_cast<std::uint32_t>(at + (end - begin));
       if (mixed_pairs) {
         if (!mixed.empty() && at - mixed.back().second < kMixedGap) {
@@ -600,10 +606,7 @@ class GranularSystem {
           mixed.emplace_back(at, until);
         }
       }
-      first.insert(first.end(), list.first.begin() + static_cast<std::ptrdiff_t>(begin),
-                   list.first.begin() + static_cast<std::ptrdiff_t>(end));
-      second.insert(second.end(), list.second.begin() + static_cast<std::ptrdiff_t>(begin),
-                    list.second.begin() + static_cast<std::ptrdiff_t>(end));
+      pairs.append(list, begin, end);
     }
   };
 
@@ -725,12 +728,8 @@ class GranularSystem {
     const std::uint8_t* owner = split_.owner.data();
     std::array<Segment*, parallel::ThreadTeam::kMaxSize> into{};
     for (std::size_t u = 0; u < split_.member.size(); ++u) {
-      Segment& seg = split_.member[u].from[c];
-      seg.first.clear();
-      seg.second.clear();
-      seg.mixed.clear();
-      seg.shared = 0;
-      into[u] = &seg;
+      into[u] = &split_.member[u].from[c];
+      into[u]->clear();
     }
     const auto [begin, end] = parallel::block_of(gg.size(), chunks, c);
     if (begin >= end) return;
@@ -773,11 +772,12 @@ class GranularSystem {
               m.reads.begin() + (split_.cut[t + 1] + kDriftGroup - 1) / kDriftGroup, std::uint8_t{1});
     for (const Segment& seg : m.from) {
       m.shared += seg.shared;
-      m.runs.push_back({seg.first.data(), seg.second.data(), seg.first.size(), seg.mixed});
+      const neighbor::PairIndices& pairs = seg.pairs;
+      m.runs.push_back({pairs.first.data(), pairs.second.data(), pairs.size(), seg.mixed});
       for (const auto& [begin, end] : seg.mixed) {
         for (std::uint32_t k = begin; k < end; ++k) {
-          m.reads[seg.first[k] / kDriftGroup] = 1;
-          m.reads[seg.second[k] / kDriftGroup] = 1;
+          m.reads[pairs.first[k] / kDriftGroup] = 1;
+          m.reads[pairs.second[k] / kDriftGroup] = 1;
         }
       }
     }

@@ -20,6 +20,13 @@ struct PairIndices {
     first.push_back(a);
     second.push_back(b);
   }
+  /// Appends from's pairs [begin, end), in order.
+  void append(const PairIndices& from, std::size_t begin, std::size_t end) {
+    const auto b = static_cast<std::ptrdiff_t>(begin), e = static_cast<std::ptrdiff_t>(end);
+    first.insert(first.end(), from.first.begin() + b, from.first.begin() + e);
+    second.insert(second.end(), from.second.begin() + b, from.second.begin() + e);
+  }
+  void append(const PairIndices& from) { append(from, 0, from.size()); }
 };
 
 /// Every candidate pair of a scene, by class.

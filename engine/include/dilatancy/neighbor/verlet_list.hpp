@@ -147,7 +147,7 @@ class VerletList {
   parallel::ThreadTeam* team_ = nullptr;  // not owned
   const std::vector<std::uint32_t>* grain_cut_ = nullptr;  // not owned: the check's blocks
   std::vector<std::size_t> cell_cuts_;       // chunk c searches cells [cut c, cut c+1)
-  std::vector<PairIndices> chunk_pairs_;     // chunks ≥ 1: their part of the grain pairs
+  std::vector<NeighborPairs> chunk_pairs_;   // chunks ≥ 1: their part of the three lists
   std::vector<CandidateRun> chunk_runs_;     // per chunk: its search's buffer
   std::unique_ptr<parallel::ChunkMark[]> search_marks_;  // per chunk: its part is in pairs_.grains
   std::size_t search_marks_count_ = 0;
@@ -155,11 +155,6 @@ class VerletList {
   scene::Box box_{1.0};
   CellList cells_;
   RowBuckets bottom_buckets_, top_buckets_;
-  /// Chunks ≥ 1: their part of the wall pairs.
-  struct WallParts {
-    PairIndices bottom, top;
-  };
-  std::vector<WallParts> chunk_walls_;
   NeighborPairs pairs_;
   state::Coords q_built_;           // q⁰
   std::size_t grain_count_built_ = 0;
