@@ -294,8 +294,9 @@ TEST(Threads, ShearedDenseSceneIsBitwiseTheSameOnOneTwoAndThreeThreads) {
 
 TEST(Threads, HalfStepWithDragIsBitwiseTheSame) {
   // On a team the closing kick runs in each member's force chunk (evaluate_then) and writes v
-  // before the evaluation sums the drag's power over the half-step velocities: those have a
-  // buffer of their own there, and the sum must read them, not the kicked v.
+  // before the evaluation sums the drag's power over the half-step velocities: with drag those
+  // have a buffer of their own (evaluate_in_place, which writes them over v, refuses drag), and
+  // the sum must read them, not the kicked v.
   expect_thread_count_independent<dilatancy::contact::Hooke, HalfStep>(dilatancy::contact::Hooke{2e5, 10.0}, 0.5);
 }
 

@@ -91,7 +91,7 @@ class GranularSystem {
   /// [begin, end), called once their accelerations are complete (all but the piston's entries,
   /// which follow the team's run): the stepper's closing kick, in the same chunk as the forces
   /// (HalfStepVerlet). It may write anything the evaluation does not read: not q or v, nor
-  /// another member's a.
+  /// another member's a; with evaluate_in_place, the v of the member's own grains.
   using AfterMember = void (*)(void* context, std::size_t member, std::size_t begin, std::size_t end) noexcept;
 
   /// Work for each member's chunk before its forces, given grains [begin, end) and whether the
@@ -114,6 +114,23 @@ class GranularSystem {
                      void* before_context = nullptr) const {
     if (on_one_thread()) return false;
     evaluate(q, v, a, after, context, before, before_context);
+    return true;
+  }
+
+  /// evaluate_then with both hooks, the stepper's v_half written over v in place: before() makes
+  /// v_half in v, and a member's after() (its closing kick) writes the new v of its grains while
+  /// other members' forces may still read them. So what a member reads of another member's
+  /// grains, and of its own in the same runs of its list (its mixed ranges), is read from a
+  /// copy of v_half made by the grain's drifter before its mark (Member::seam_first, seam_then):
+  /// the other velocities are its own grains', which only its own closing kick writes, after its
+  /// forces. The v_half buffer this saves cost each kick a stream: at N = 64,000 on two threads
+  /// +3 % steps/s, at N = 4000 +1.5 % (docs/performance.md, "Session 19"). False (nothing done)
+  /// on one thread, without both hooks, or with drag (the drag power is summed over v_half after
+  /// the run).
+  bool evaluate_in_place(const state::Coords& q, const state::Coords& v, state::Coords& a, double /*t*/,
+                         AfterMember after, void* context, BeforeMember before, void* before_context) const {
+    if (on_one_thread() || after == nullptr || before == nullptr || drag_ != 0.0) return false;
+    evaluate(q, v, a, after, context, before, before_context, true);
     return true;
   }
 
@@ -161,7 +178,7 @@ class GranularSystem {
   /// The evaluation, with after() in each member's chunk when on a team and given, and before()
   /// when given: in the members' chunks on a team (make_member_state), by ranges on one thread.
   void evaluate(const state::Coords& q, const state::Coords& v, state::Coords& a, AfterMember after,
-                void* context, BeforeMember before, void* before_context) const {
+                void* context, BeforeMember before, void* before_context, bool in_place = false) const {
     const SceneGeometry& s = geometry_;
     const std::size_t n = s.grain_count();
     const Views g{state::components(q, n), state::components(v, n), state::components(a, n),
@@ -177,7 +194,7 @@ class GranularSystem {
         pair_positions(g, 0, n);
       }
       const PairRun whole{gg.first.data(), gg.second.data(), gg.size(), {}};
-      add_member(q, v, g, 0, static_cast<std::uint32_t>(n), std::span(&whole, 1));
+      add_member(q, v, g, g, 0, static_cast<std::uint32_t>(n), std::span(&whole, 1));
       last_shared_ = 0;
     } else {
       update_split(g, n);
@@ -186,12 +203,18 @@ class GranularSystem {
       if (before == nullptr) pair_positions(g, 0, n);
       Split& sp = split_;
       const std::uint64_t run = ++sp.runs;
+      // In place, the mixed ranges read the drifters' copies of v_half (evaluate_in_place).
+      Views mixed = g;
+      if (in_place) {
+        if (seam_velocity_.size() != 2 * n) seam_velocity_.assign(2 * n, 0.0);
+        mixed.w = state::components(std::as_const(seam_velocity_), n);
+      }
       team_->run(sp.members, [&](std::size_t t) noexcept {
         Member& m = sp.member[t];
         const auto start = std::chrono::steady_clock::now();
         // The time spent waiting for lower members is theirs, not this member's work.
-        const double waited = before != nullptr ? make_member_state(g, t, run, before, before_context) : 0.0;
-        add_member(q, v, g, sp.cut[t], sp.cut[t + 1], m.runs);
+        const double waited = before != nullptr ? make_member_state(g, t, run, before, before_context, in_place) : 0.0;
+        add_member(q, v, g, mixed, sp.cut[t], sp.cut[t + 1], m.runs);
         if (after != nullptr) after(context, t, sp.cut[t], sp.cut[t + 1]);
         m.timing.busy_seconds +=
             std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() - waited;
@@ -259,19 +282,32 @@ class GranularSystem {
   /// its mark, then the rest of its grains; then it waits for the lower members' marks. Returns
   /// the seconds it waited.
   double make_member_state(const Views& g, std::size_t t, std::uint64_t run, BeforeMember before,
-                           void* context) const noexcept {
+                           void* context, bool in_place) const noexcept {
     const Split& sp = split_;
     const Member& m = sp.member[t];
     if (t == 0) before(context, 0, 0, true);  // the piston's entries: every member's walls read them
     for (const auto& [begin, end] : m.drift_first) make_state(g, begin, end, before, context);
+    if (in_place) copy_seam(g, m.seam_first);
     sp.mark[t].set(run);
     for (const auto& [begin, end] : m.drift_then) make_state(g, begin, end, before, context);
+    if (in_place) copy_seam(g, m.seam_then);
     bool ready = true;
     for (std::size_t u = 0; u < t; ++u) ready = ready && sp.mark[u].is_set(run);
     if (ready) return 0.0;
     const auto start = std::chrono::steady_clock::now();
     for (std::size_t u = 0; u < t; ++u) sp.mark[u].wait(run);
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+
+  /// The velocities of grains in these ranges, just made (v_half), into seam_velocity_: what the
+  /// mixed ranges read in place (evaluate_in_place).
+  void copy_seam(const Views& g, const std::vector<std::pair<std::uint32_t, std::uint32_t>>& ranges) const noexcept {
+    const std::size_t n = geometry_.grain_count();
+    double* seam = seam_velocity_.data();
+    for (const auto& [begin, end] : ranges) {
+      std::copy(g.w.x.data() + begin, g.w.x.data() + end, seam + begin);
+      std::copy(g.w.y.data() + begin, g.w.y.data() + end, seam + n + begin);
+    }
   }
 
   /// For every touching pair k in [begin, end), in order, with (i, j) = (first[k], second[k])
@@ -516,8 +552,8 @@ class GranularSystem {
   /// pass. At a cache line's start, like the pair loop: where the linker put it after this
   /// session's other changes, its loops made a one-thread step at N = 4000 1.3-2.5 % slower,
   /// the pair loop's code unchanged (docs/performance.md, "Session 18").
-  [[gnu::aligned(64)]] void add_member(const state::Coords& q, const state::Coords& v, const Views& g, std::uint32_t lo,
-                  std::uint32_t hi, std::span<const PairRun> runs) const {
+  [[gnu::aligned(64)]] void add_member(const state::Coords& q, const state::Coords& v, const Views& g,
+                  const Views& mixed_g, std::uint32_t lo, std::uint32_t hi, std::span<const PairRun> runs) const {
     if (lo >= hi) return;  // a member left without grains (fewer blocks than members)
     double* ax = g.acc.x.data();
     double* ay = g.acc.y.data();
@@ -532,7 +568,7 @@ class GranularSystem {
       std::size_t k = 0;
       for (const auto& [begin, end] : run.mixed) {
         own = for_each_grain_contact(g, run.first, run.second, k, begin, own);
-        own = for_each_grain_contact(g, run.first, run.second, begin, end, own.template as<false>())
+        own = for_each_grain_contact(mixed_g, run.first, run.second, begin, end, own.template as<false>())
                   .template as<true>();
         k = end;
       }
@@ -625,6 +661,11 @@ class GranularSystem {
     // The grains its chunk makes in a force run with a BeforeMember (Split::drifter): first
     // those a higher member reads, then the others.
     std::vector<std::pair<std::uint32_t, std::uint32_t>> drift_first, drift_then;
+    // Per group of kDriftGroup grains: 1 if a pair of its mixed ranges reads one (fill_member_pairs).
+    std::vector<std::uint8_t> mixed_reads;
+    // Its ranges of drift_first and drift_then that some member's mixed ranges read: their v_half
+    // is copied there for evaluate_in_place (copy_seam), before its mark and before its forces.
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> seam_first, seam_then;
     parallel::MemberTiming timing;  // its blocks' work, and its evaluations, under the current cut
   };
 
@@ -768,6 +809,7 @@ class GranularSystem {
     m.runs.clear();
     // The cuts are multiples of kDissipationBlock, so of kDriftGroup: a member's groups are whole.
     m.reads.assign((geometry_.grain_count() + kDriftGroup - 1) / kDriftGroup, 0);
+    m.mixed_reads.assign(m.reads.size(), 0);
     std::fill(m.reads.begin() + split_.cut[t] / kDriftGroup,
               m.reads.begin() + (split_.cut[t + 1] + kDriftGroup - 1) / kDriftGroup, std::uint8_t{1});
     for (const Segment& seg : m.from) {
@@ -776,8 +818,8 @@ class GranularSystem {
       m.runs.push_back({pairs.first.data(), pairs.second.data(), pairs.size(), seg.mixed});
       for (const auto& [begin, end] : seg.mixed) {
         for (std::uint32_t k = begin; k < end; ++k) {
-          m.reads[pairs.first[k] / kDriftGroup] = 1;
-          m.reads[pairs.second[k] / kDriftGroup] = 1;
+          m.reads[pairs.first[k] / kDriftGroup] = m.mixed_reads[pairs.first[k] / kDriftGroup] = 1;
+          m.reads[pairs.second[k] / kDriftGroup] = m.mixed_reads[pairs.second[k] / kDriftGroup] = 1;
         }
       }
     }
@@ -792,7 +834,17 @@ class GranularSystem {
     for (Member& m : sp.member) {
       m.drift_first.clear();
       m.drift_then.clear();
+      m.seam_first.clear();
+      m.seam_then.clear();
     }
+    const auto append = [](std::vector<std::pair<std::uint32_t, std::uint32_t>>& ranges, std::uint32_t begin,
+                           std::uint32_t end) {
+      if (!ranges.empty() && ranges.back().second == begin) {
+        ranges.back().second = end;
+      } else {
+        ranges.emplace_back(begin, end);
+      }
+    };
     sp.drifter.assign(n, 0);
     for (std::uint32_t begin = 0; begin < n; begin += kDriftGroup) {
       const auto end = static_cast<std::uint32_t>(std::min<std::size_t>(n, begin + kDriftGroup));
@@ -802,12 +854,10 @@ class GranularSystem {
       bool read_above = false;
       for (std::size_t u = t + 1; u < members; ++u) read_above = read_above || sp.member[u].reads[group];
       std::fill(sp.drifter.begin() + begin, sp.drifter.begin() + end, static_cast<std::uint8_t>(t));
-      auto& ranges = read_above ? sp.member[t].drift_first : sp.member[t].drift_then;
-      if (!ranges.empty() && ranges.back().second == begin) {
-        ranges.back().second = end;
-      } else {
-        ranges.emplace_back(begin, end);
-      }
+      append(read_above ? sp.member[t].drift_first : sp.member[t].drift_then, begin, end);
+      bool seam = false;
+      for (std::size_t u = 0; u < members; ++u) seam = seam || sp.member[u].mixed_reads[group];
+      if (seam) append(read_above ? sp.member[t].seam_first : sp.member[t].seam_then, begin, end);
     }
   }
   /// Grains per group of the force run's kick-drift: a group of 8 is one cache line of each of
@@ -874,6 +924,7 @@ class GranularSystem {
   mutable WallSlots wall_slots_;
   mutable std::vector<double> block_dissipation_;  // one partial sum per line (kLineDoubles)
   mutable std::vector<double> pair_positions_;     // Views::xy, from a cache line's start on
+  mutable state::Coords seam_velocity_;            // v_half of the seam groups (evaluate_in_place)
   mutable std::size_t last_shared_ = 0;
   mutable ForceTotals last_;
   mutable bool capture_acceleration_ = false;

@@ -33,9 +33,11 @@
 /// gives each chunk (each grain once, in the chunk of the lowest member that reads it, with
 /// marks that order a member's reads after the lower members' drifts): one team run a step
 /// instead of three, and the force cut, which balances the members' measured times, balances
-/// both kicks with them. v_half is then kept in a buffer of its own (a member's kick writes v
-/// while another member's forces still read the half-step velocities); the operations on every
-/// element are the same, so are the bits.
+/// both kicks with them. Both kicks are then made in place when the system keeps what a member
+/// reads of the others' grains apart (GranularSystem::evaluate_in_place, without drag); else
+/// v_half is kept in a buffer of its own (a member's kick writes v while another member's forces
+/// still read the half-step velocities). The operations on every element are the same, so are
+/// the bits.
 #include <cstddef>
 #include <concepts>
 #include <cstdint>
@@ -174,6 +176,22 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
                                          const CoorIn& qin, const VelocityIn& vin, const AccelerationIn& ain,
                                          CoorOut& qout, VelocityOut& vout, AccelerationOut& aout, time_type t,
                                          time_type dt) {
+    if constexpr (kicks_in_place_in_system<decltype(sys), CoorOut, VelocityOut, AccelerationOut>) {
+      // Both kicks in the members' chunks and in place, v_half written over v, when the system
+      // can keep what its members read of each other's grains apart (GranularSystem::
+      // evaluate_in_place): the buffer below costs a pass each kick another stream.
+      const bool in_place = static_cast<const void*>(&vout) == static_cast<const void*>(&vin) &&
+                            static_cast<const void*>(&qout) == static_cast<const void*>(&qin);
+      if (in_place) {
+        InPlaceKickDrift<KD, VelocityOut, AccelerationIn, CoorOut> opening{this, kick_drift, &vout, &ain, &qout};
+        ClosingKick<Sum2, VelocityOut, AccelerationOut> closing{this, kick, &vout, nullptr, &aout};
+        if (sys.evaluate_in_place(qout, std::as_const(vout), aout, t + dt, &decltype(closing)::chunk, &closing,
+                                  &decltype(opening)::grains, &opening)) {
+          update_rest(kick, vout, vout, aout);
+          return;
+        }
+      }
+    }
     if constexpr (kicks_in_system<decltype(sys), CoorOut, VelocityOut, AccelerationOut>) {
       // v_half in a buffer of its own, so that a member's closing kick (which writes vout)
       // cannot change a velocity another member's forces still read.
@@ -259,6 +277,16 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
                             static_cast<BeforeForces>(nullptr), context) } -> std::convertible_to<bool>;
       };
 
+  /// A system that makes the state it reads in its own chunks and runs the closing kick there
+  /// too, both in place: the kick-drift writes v_half over v, and a member's closing kick v
+  /// while other members' forces still run (GranularSystem::evaluate_in_place).
+  template <class Sys, class Q, class V, class A>
+  static constexpr bool kicks_in_place_in_system =
+      requires(Sys& sys, const Q& q, const V& v, A& a, time_type t, void* context) {
+        { sys.evaluate_in_place(q, v, a, t, static_cast<AfterKick>(nullptr), context,
+                                static_cast<BeforeForces>(nullptr), context) } -> std::convertible_to<bool>;
+      };
+
   /// A system that, on one thread, makes the state it reads itself, range by range, before its
   /// forces (GranularSystem::evaluate_drifted): the in-place kick-drift goes there.
   template <class Sys, class Q, class V, class A>
@@ -314,20 +342,32 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
   };
 
   /// The closing kick v = v_half + ½ a dt of one chunk's grains (their x and y blocks), then
-  /// after_kick: what for_each_on_team does for that chunk, called by the system's chunk.
+  /// after_kick: what for_each_on_team does for that chunk, called by the system's chunk. In
+  /// place without v_half (evaluate_in_place): v = v + ½ a dt, each array passed once, as in
+  /// kick_drift_range.
   template <class Sum2, class V, class A>
   struct ClosingKick {
     const HalfStepVerlet* stepper;
     Sum2 kick;
     V* v;
-    const velocity_type* v_half;
+    const velocity_type* v_half;  // nullptr: in place
     const A* a;
     static void chunk(void* context, std::size_t c, std::size_t begin, std::size_t end) noexcept {
       const auto& self = *static_cast<const ClosingKick*>(context);
-      self.stepper->update_grains(self.kick, begin, end, *self.v, *self.v_half, *self.a);
+      if (self.v_half == nullptr) {
+        kick_range(self.kick, *self.v, *self.a, begin, end, self.stepper->block_);
+      } else {
+        self.stepper->update_grains(self.kick, begin, end, *self.v, *self.v_half, *self.a);
+      }
       if (self.stepper->after_kick_ != nullptr) self.stepper->after_kick_(self.stepper->after_kick_context_, c, begin, end);
     }
   };
+  template <class Op, class V, class A>
+  [[gnu::noinline, gnu::aligned(64)]] static void kick_range(const Op& op, V& v, const A& a, std::size_t begin,
+                                                             std::size_t end, std::size_t block) {
+    for (std::size_t i = begin; i < end; ++i) op(v[i], v[i], a[i]);
+    for (std::size_t i = block + begin; i < block + end; ++i) op(v[i], v[i], a[i]);
+  }
 
   template <class StateIn>
   void adjust_size(const StateIn& x) {

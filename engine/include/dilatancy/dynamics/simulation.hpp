@@ -123,6 +123,13 @@ struct TimedSystem {
   {
     return timed([&] { return system->evaluate_then(q, v, a, t, hooks...); });
   }
+  /// The same for System::evaluate_in_place (on a team, both kicks in place).
+  template <class Q, class V, class A, class... Hooks>
+  bool evaluate_in_place(const Q& q, const V& v, A& a, double t, Hooks... hooks) const
+    requires requires { system->evaluate_in_place(q, v, a, t, hooks...); }
+  {
+    return timed([&] { return system->evaluate_in_place(q, v, a, t, hooks...); });
+  }
   /// The same for System::evaluate_drifted (one thread): the forces' time includes the kick-drift.
   template <class Q, class V, class A, class... Hooks>
   bool evaluate_drifted(const Q& q, const V& v, A& a, double t, Hooks... hooks) const
