@@ -50,16 +50,7 @@ find_package(NLopt REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C CXX)
 find_package(tomlplusplus REQUIRED)
 
-# Provenance: version and git hash, regenerated when HEAD moves.
-execute_process(COMMAND git describe --always --dirty --abbrev=12
-  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} OUTPUT_VARIABLE DILATANCY_GIT_HASH
-  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT DILATANCY_GIT_HASH)
-  set(DILATANCY_GIT_HASH "unknown")
-endif()
-if(EXISTS ${PROJECT_SOURCE_DIR}/.git/logs/HEAD)
-  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/.git/logs/HEAD)
-endif()
+# Provenance: the version here; the git hash at every build (engine/write_build_info.cmake).
 set(DILATANCY_PYTHON "/usr/bin/python3" CACHE FILEPATH
   "Python with Debian's matplotlib, h5py and numpy, used to draw pictures")
 

@@ -3,6 +3,14 @@
 
 configure_file(src/build_info.hpp.in
   ${CMAKE_CURRENT_BINARY_DIR}/generated/dilatancy/core/build_info.hpp @ONLY)
+# The git hash is written at every build, not only at configure time: a configure-time hash
+# named the commit of the last configure, clean, whatever was built after it.
+set(build_info_hash ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info_hash.cpp)
+set(write_build_info ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+  -DTEMPLATE=${CMAKE_CURRENT_SOURCE_DIR}/src/build_info_hash.cpp.in -DOUTPUT=${build_info_hash}
+  -P ${CMAKE_CURRENT_SOURCE_DIR}/write_build_info.cmake)
+execute_process(COMMAND ${write_build_info})
+add_custom_target(dilatancy_build_info COMMAND ${write_build_info} BYPRODUCTS ${build_info_hash} VERBATIM)
 
 add_library(dilatancy_core STATIC
   src/fields.cpp
@@ -14,8 +22,10 @@ add_library(dilatancy_core STATIC
   src/run_file.cpp
   src/checkpoint.cpp
   src/plot.cpp
-  src/tool_main.cpp)
+  src/tool_main.cpp
+  ${build_info_hash})
 add_library(dilatancy::core ALIAS dilatancy_core)
+add_dependencies(dilatancy_core dilatancy_build_info)
 target_include_directories(dilatancy_core PUBLIC
   ${CMAKE_CURRENT_SOURCE_DIR}/include
   ${CMAKE_CURRENT_BINARY_DIR}/generated)

@@ -57,6 +57,13 @@ assert 1.0 < y < 2.5, y
 assert 'delta' not in f['observables']  # no piston, no dilation series
 "
 
+# --- provenance: the binary names the tree it was built from -----------------------------
+# The hash is taken at every build (engine/write_build_info.cmake): an edit or a commit after the
+# last configure shows in it. (Run the tests on the tree the binary was built from.)
+if tree=$(git -C "$src" describe --always --dirty --abbrev=12 2>/dev/null); then
+  check "--version names the tree ($tree)" bash -c '[[ "$("$1" --version)" == *"($2)"* ]]' _ "$tool" "$tree"
+fi
+
 # --- regression answers, determinism, prepared-state reuse ----------------------------------
 check "regression answers" $py "$src/tests/regression/check.py" "$tool" "$work/regression"
 scene="$src/tests/regression/scenes/small_shear.toml"
