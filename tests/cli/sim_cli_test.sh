@@ -125,9 +125,15 @@ assert np.abs(v - v0).max() < 1e-7
 long_duration=40
 [ -n "${DILATANCY_SANITIZED:-}" ] && long_duration=8
 long_args=(run "$scene" --quiet --set run.duration=$long_duration --set run.checkpoint_interval=0.5)
+started=$(date +%s.%N)
 "$tool" "${long_args[@]}" --out ref.h5 >/dev/null
+ref_seconds=$($py -c "import sys; print(float(sys.argv[2]) - float(sys.argv[1]))" "$started" "$(date +%s.%N)")
+# The kills land at fractions of the reference run's wall time (fixed delays of 0.4, 0.9 and 1.3 s
+# let the third, resumed run finish on a host where the run takes 1.3 s): together about half
+# a run, so the last one is cut too.
+at() { $py -c "import sys; print('%.3f' % (float(sys.argv[1]) * float(sys.argv[2])))" "$ref_seconds" "$1"; }
 kills=0
-for delay in 0.4 0.9 1.3; do
+for delay in "$(at 0.12)" "$(at 0.18)" "$(at 0.24)"; do
   resume=()
   [ -e cut.h5.checkpoint ] && resume=(--resume)
   "$tool" "${long_args[@]}" --out cut.h5 "${resume[@]}" >/dev/null 2>&1 &
@@ -144,7 +150,7 @@ check "SIGKILL x$kills + resume: bitwise identical" $py compare.py ref.h5 cut.h5
 
 "$tool" "${long_args[@]}" --out term.h5 >/dev/null 2>&1 &
 pid=$!
-sleep 0.8
+sleep "$(at 0.4)"
 kill -TERM "$pid"
 wait "$pid"
 rc=$?
