@@ -183,9 +183,11 @@ check "--resume of a complete run does nothing" bash -c "'$tool' ${long_args[*]}
 check "... and leaves the file as it was" test "$(stat -c %Y.%s ref.h5)" = "$before"
 
 # SIGTERM during the preparation: exit 130 with a message, nothing that looks complete.
-"$tool" run "$scene" --quiet --set run.seed=77 --out prep_term.h5 >/dev/null 2>prep_term.err &
+# The signal goes once the preparation's progress shows (a fixed 0.5 s was within 0.1 s of the
+# whole preparation on this session's host).
+"$tool" run "$scene" --progress --set run.seed=77 --out prep_term.h5 >/dev/null 2>prep_term.err &
 pid=$!
-sleep 0.5
+wait_for 60 grep -q "prepare:" prep_term.err
 kill -TERM "$pid"
 wait "$pid"
 rc=$?
