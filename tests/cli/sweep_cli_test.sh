@@ -117,7 +117,9 @@ assert 'interrupted' in states and 'failed' not in states and 'running' not in s
 setsid "$tool" sweep sweep.toml --dir cut --jobs 2 >kill.out 2>kill.err &
 pid=$!
 check "the resumed sweep starts points" wait_for 60 grep -q "start row" kill.err
-sleep 0.5
+# Soon after a point starts: a point here takes about 0.2 s, and after 0.5 s the resumed sweep
+# had finished all four on session 19's host.
+sleep 0.05
 kill_group "$pid"
 check "SIGKILL left a point unfinished" test "$(ls cut/runs/*.h5 2>/dev/null | wc -l)" -lt 4
 
