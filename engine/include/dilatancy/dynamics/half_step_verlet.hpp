@@ -179,7 +179,7 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
     if constexpr (kicks_in_place_in_system<decltype(sys), CoorOut, VelocityOut, AccelerationOut>) {
       // Both kicks in the members' chunks and in place, v_half written over v, when the system
       // can keep what its members read of each other's grains apart (GranularSystem::
-      // evaluate_in_place): the buffer below costs a pass each kick another stream.
+      // evaluate_in_place): the buffer below gives each kick's pass one stream more.
       const bool in_place = static_cast<const void*>(&vout) == static_cast<const void*>(&vin) &&
                             static_cast<const void*>(&qout) == static_cast<const void*>(&qin);
       if (in_place) {
