@@ -129,9 +129,7 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
       return;
     }
     // v_half, then q(t + dt), in one pass over the elements.
-    const bool in_place = static_cast<const void*>(&vout) == static_cast<const void*>(&vin) &&
-                          static_cast<const void*>(&qout) == static_cast<const void*>(&qin);
-    if (in_place) {
+    if (is_in_place(qin, vin, qout, vout)) {
       // A system that makes the state it reads range by range (GranularSystem on one thread):
       // the kick-drift goes there, for a state laid out [block | block | rest] (set_team).
       if constexpr (drifts_alone<decltype(sys), CoorOut, VelocityOut, AccelerationOut>) {
@@ -150,6 +148,13 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
     }
     sys(qout, std::as_const(vout), aout, t + dt);  // A(q(t+dt), v_half)
     kick_in_place(algebra, kick, vout, aout);
+  }
+
+  /// The step writes its q and v over the ones it starts from (do_step_in_place's call).
+  template <class CoorIn, class VelocityIn, class CoorOut, class VelocityOut>
+  static bool is_in_place(const CoorIn& qin, const VelocityIn& vin, const CoorOut& qout, const VelocityOut& vout) noexcept {
+    return static_cast<const void*>(&vout) == static_cast<const void*>(&vin) &&
+           static_cast<const void*>(&qout) == static_cast<const void*>(&qin);
   }
 
   /// The one-thread passes of a step in place, out of line and each at the start of a 64-byte
@@ -180,9 +185,7 @@ class HalfStepVerlet : public odeint::algebra_stepper_base<Algebra, Operations> 
       // Both kicks in the members' chunks and in place, v_half written over v, when the system
       // can keep what its members read of each other's grains apart (GranularSystem::
       // evaluate_in_place): the buffer below gives each kick's pass one stream more.
-      const bool in_place = static_cast<const void*>(&vout) == static_cast<const void*>(&vin) &&
-                            static_cast<const void*>(&qout) == static_cast<const void*>(&qin);
-      if (in_place) {
+      if (is_in_place(qin, vin, qout, vout)) {
         InPlaceKickDrift<KD, VelocityOut, AccelerationIn, CoorOut> opening{this, kick_drift, &vout, &ain, &qout};
         ClosingKick<Sum2, VelocityOut, AccelerationOut> closing{this, kick, &vout, nullptr, &aout};
         if (sys.evaluate_in_place(qout, std::as_const(vout), aout, t + dt, &decltype(closing)::chunk, &closing,
