@@ -9,13 +9,15 @@
 # - mpirun -np 2 shares the points between the ranks and gives the same files;
 # - the Slurm job array: --slurm writes the script, which run with SLURM_ARRAY_TASK_ID set by
 #   hand runs exactly that manifest row; --point K likewise;
-# - a failed point keeps its reason and is retried only with --retry-failed.
+# - a failed point keeps its reason and is retried only with --retry-failed;
+# - every examples/*/sweep.toml is a valid sweep (--dry-run), the paper study with its 30 points.
 # usage: sweep_cli_test.sh PATH/TO/dilatancy-sim WORKDIR
 set -u
 tool=$1
 work=$2
 fit_tool=${3:-}   # dilatancy-fit, for the collected-table comparisons (skipped when absent)
 source "$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/lib.sh"
+examples_dir="$(cd "$(dirname "${BASH_SOURCE[0]}")/../../examples" && pwd)"
 rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
 started=$SECONDS
 
@@ -68,6 +70,14 @@ check "refused sweeps write nothing" test ! -e refused
 expect_ok "dry run" sweep sweep.toml --dir dry --dry-run
 check "dry run lists the four points and writes nothing" \
   bash -c "[ \$(grep -c 'dilatancy-sim run' out.txt) -eq 4 ] && [ ! -e dry ]"
+
+# Every example sweep file is a valid sweep: its points are listed and nothing runs.
+for example in "$examples_dir"/*/sweep.toml; do
+  expect_ok "example $(basename "$(dirname "$example")") dry run" sweep "$example" --dir example-dry --dry-run
+done
+check "the paper study lists its 30 points" \
+  bash -c "\"$tool\" sweep \"$examples_dir/09_paper_study/sweep.toml\" --dir example-dry --dry-run | grep -c 'dilatancy-sim run' | grep -qx 30"
+check "example dry runs write nothing" test ! -e example-dry
 
 # --- the uninterrupted reference ------------------------------------------------------------------
 "$tool" sweep sweep.toml --dir ref --jobs 2 --json >ref.json 2>ref.err
