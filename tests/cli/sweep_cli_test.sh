@@ -10,7 +10,7 @@
 # - the Slurm job array: --slurm writes the script, which run with SLURM_ARRAY_TASK_ID set by
 #   hand runs exactly that manifest row; --point K likewise;
 # - a failed point keeps its reason and is retried only with --retry-failed;
-# - every examples/*/sweep.toml is a valid sweep (--dry-run), the paper study with its 30 points.
+# - every example sweep file is a valid sweep (--dry-run), the paper study with its 30 points.
 # usage: sweep_cli_test.sh PATH/TO/dilatancy-sim WORKDIR
 set -u
 tool=$1
@@ -71,9 +71,11 @@ expect_ok "dry run" sweep sweep.toml --dir dry --dry-run
 check "dry run lists the four points and writes nothing" \
   bash -c "[ \$(grep -c 'dilatancy-sim run' out.txt) -eq 4 ] && [ ! -e dry ]"
 
-# Every example sweep file is a valid sweep: its points are listed and nothing runs.
-for example in "$examples_dir"/*/sweep.toml; do
-  expect_ok "example $(basename "$(dirname "$example")") dry run" sweep "$example" --dir example-dry --dry-run
+# Every example sweep file (a scene file with a [sweep] table) is a valid sweep: its points are
+# listed and nothing runs.
+for example in "$examples_dir"/*/*.toml; do
+  grep -q '^\[sweep\]' "$example" || continue
+  expect_ok "example ${example#"$examples_dir"/} dry run" sweep "$example" --dir example-dry --dry-run
 done
 check "the paper study lists its 30 points" \
   bash -c "\"$tool\" sweep \"$examples_dir/09_paper_study/sweep.toml\" --dir example-dry --dry-run | grep -c 'dilatancy-sim run' | grep -qx 30"
