@@ -94,6 +94,16 @@ double model_delta_plus(const reduced::ModelParameters& model, double U, double 
   return reduced::evaluate_point(reduced::evaluate_gamma(model, gamma), U).delta_plus;
 }
 
+std::vector<PointAtJump> points_at_jump(std::span<const DilationPoint> points,
+                                        const reduced::ModelParameters& model, double tolerance) {
+  std::vector<PointAtJump> out;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const reduced::GammaState g = reduced::evaluate_gamma(model, points[i].gamma);
+    if (std::abs(points[i].U / g.U_c - 1.0) <= tolerance) out.push_back({i, g.U_c, g.delta_c});
+  }
+  return out;
+}
+
 double dilation_chi2(std::span<const DilationPoint> points, const reduced::ModelParameters& model) {
   double chi2 = 0.0;
   for (const DilationPoint& p : points) {

@@ -12,6 +12,7 @@
 #include "dilatancy/core/error.hpp"
 #include "dilatancy/fit/bootstrap.hpp"
 #include "dilatancy/fit/dilation_fit.hpp"
+#include "dilatancy/reduced/balance_model.hpp"
 #include "dilatancy/reduced/grid.hpp"
 
 namespace dilatancy::fit {
@@ -70,6 +71,7 @@ TEST(DilationFit, RecoversC1AndC2FromNoisyData) {
     fitted.C2 = fit.C2;
     EXPECT_NEAR(fit.chi2, dilation_chi2(points, fitted), 1e-9 * fit.chi2);
     EXPECT_EQ(fit.on_bound, (std::vector<int>{0, 0}));
+    EXPECT_TRUE(points_at_jump(points, fitted).empty()) << "a true minimum has no run at its U_c";
     ASSERT_EQ(fit.stages.size(), 2u);
     EXPECT_TRUE(fit.stages[1].succeeded()) << fit.stages[1].result_text;
     // χ² of an honest fit to n points with 2 parameters: n − 2 ± sqrt(2(n − 2)); 5σ.
@@ -84,6 +86,23 @@ TEST(DilationFit, RecoversC1AndC2FromNoisyData) {
   EXPECT_LT(s2.sd / 6e-3, 0.05);
   std::printf("[ measured ] C1 = %.4g +- %.2g, C2 = %.4g +- %.2g over 10 noisy sweeps (truth 5e-3, 6e-3)\n",
               m1, s1.sd, m2, s2.sd);
+}
+
+TEST(DilationFit, FindsTheRunsAtTheModelsJump) {
+  // χ² steps where a run's U crosses U_c(γ): a run within 1e-4 of it is reported, with the
+  // model's U_c and δ_c there; one 1 % away, or at another γ, is not.
+  const reduced::ModelParameters m = truth();
+  const reduced::GammaState g10 = reduced::evaluate_gamma(m, 10.0);
+  const std::vector<DilationPoint> points{{g10.U_c * 1.01, 10.0, 5.0, 0.1},
+                                          {g10.U_c * (1.0 + 5e-5), 10.0, 5.0, 0.1},
+                                          {g10.U_c, 30.0, 5.0, 0.1}};
+  const std::vector<PointAtJump> at = points_at_jump(points, m);
+  ASSERT_EQ(at.size(), 1u);
+  EXPECT_EQ(at[0].index, 1u);
+  EXPECT_EQ(at[0].U_c, g10.U_c);
+  EXPECT_EQ(at[0].delta_c, g10.delta_c);
+  EXPECT_GT(model_delta_plus(m, points[1].U, 10.0), 0.99 * g10.delta_c) << "above U_c: δ+ ≈ δ_c";
+  EXPECT_EQ(model_delta_plus(m, g10.U_c * (1.0 - 5e-5), 10.0), 0.0) << "just below: no dilation";
 }
 
 TEST(DilationFit, AnOptimumOutsideTheBoundsIsReportedOnTheBound) {

@@ -78,4 +78,16 @@ struct DilationFit {
 /// δ+ of the model at (U, γ); 0 below U_c.
 [[nodiscard]] double model_delta_plus(const reduced::ModelParameters& model, double U, double gamma);
 
+/// A point whose U is the model's U_c(γ) to within a relative `tolerance`. χ² jumps there
+/// (δ+ falls from δ_c to 0 just below U_c), so an optimum with a point at its jump is held by
+/// that point's side of the step rather than by a minimum: the fitted C1, C2 move with it.
+struct PointAtJump {
+  std::size_t index = 0;  // into the points
+  double U_c = 0.0;       // the model's, at the point's γ
+  double delta_c = 0.0;   // δ+ just above U_c
+};
+[[nodiscard]] std::vector<PointAtJump> points_at_jump(std::span<const DilationPoint> points,
+                                                      const reduced::ModelParameters& model,
+                                                      double tolerance = 1e-4);
+
 }  // namespace dilatancy::fit
