@@ -379,6 +379,26 @@ void choose_phi(FitReport& r, std::span<const std::size_t> all) {
   }
 }
 
+/// One warning per condition (γ', U) whose runs sit at the fitted model's jump (points_at_jump):
+/// the seeds of one condition sit at the same step. Grouped as condition_groups groups runs.
+void warn_of_runs_at_jump(FitReport& r, std::span<const DilationPoint> points) {
+  std::map<std::pair<double, double>, std::vector<PointAtJump>> by_condition;
+  for (const PointAtJump& j : points_at_jump(points, r.reduced_model))
+    by_condition[{points[j.index].gamma, points[j.index].U}].push_back(j);
+  for (const auto& [condition, runs] : by_condition) {
+    std::string deltas;
+    for (const PointAtJump& j : runs) deltas += (deltas.empty() ? "" : ", ") + format_double(points[j.index].delta);
+    const PointAtJump& j = runs.front();
+    r.warnings.push_back("C1, C2: the fitted U_c(gamma' = " + format_double(condition.first) + ") = " +
+                         format_double(j.U_c) + " is at the " +
+                         (runs.size() == 1 ? "run" : std::to_string(runs.size()) + " runs") + " at U = " +
+                         format_double(condition.second) + " (<delta> = " + deltas +
+                         "): chi2 jumps there (delta+ falls from delta_c = " + format_double(j.delta_c) +
+                         " to 0 below U_c), so the optimum is pinned to that step, not a minimum, and C1, C2 "
+                         "move with those runs");
+  }
+}
+
 /// C1, C2 on all runs above the threshold; false (with the reason) when they cannot be fitted.
 bool fit_constants(FitReport& r, std::span<const std::size_t> all, const DilationFitOptions& dopt) {
   const std::vector<DilationPoint> points = dilation_points(r, all);
@@ -402,30 +422,7 @@ bool fit_constants(FitReport& r, std::span<const std::size_t> all, const Dilatio
   r.dilation = dilation_result(r.dilation_fit, r.phi, r.F_model);
   r.reduced_model.C1 = r.dilation_fit.C1;
   r.reduced_model.C2 = r.dilation_fit.C2;
-  // One warning per (γ', U): the seeds of one condition sit at the same jump.
-  std::vector<PointAtJump> at_jump = points_at_jump(points, r.reduced_model);
-  std::stable_sort(at_jump.begin(), at_jump.end(), [&points](const PointAtJump& a, const PointAtJump& b) {
-    const DilationPoint &p = points[a.index], &q = points[b.index];
-    return p.gamma != q.gamma ? p.gamma < q.gamma : p.U < q.U;
-  });
-  for (std::size_t k = 0; k < at_jump.size();) {
-    const DilationPoint& first = points[at_jump[k].index];
-    std::string deltas;
-    std::size_t n = 0;
-    for (; k + n < at_jump.size(); ++n) {
-      const DilationPoint& p = points[at_jump[k + n].index];
-      if (p.gamma != first.gamma || p.U != first.U) break;
-      deltas += (n == 0 ? "" : ", ") + format_double(p.delta);
-    }
-    const PointAtJump& j = at_jump[k];
-    r.warnings.push_back("C1, C2: the fitted U_c(gamma' = " + format_double(first.gamma) + ") = " +
-                         format_double(j.U_c) + " is at the " + (n == 1 ? "run" : std::to_string(n) + " runs") +
-                         " at U = " + format_double(first.U) + " (<delta> = " + deltas +
-                         "): chi2 jumps there (delta+ falls from delta_c = " + format_double(j.delta_c) +
-                         " to 0 below U_c), so the optimum is pinned to that step, not a minimum, and C1, C2 "
-                         "move with those runs");
-    k += n;
-  }
+  warn_of_runs_at_jump(r, points);
   if (r.dilation_fit.start.clamped)
     r.warnings.push_back("the algebraic start of C1, C2 had no positive solution inside the "
                          "bounds and was clamped; the NLopt stages started from it anyway");
