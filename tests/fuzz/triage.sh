@@ -4,16 +4,29 @@
 # Debian's libhdf5 (a bug of HDF5 1.10.8 on a corrupt file, which no check of ours before the
 # call can see), else "ours: <first frame>". A hang is replayed under libFuzzer's 20 s alarm,
 # whose stack says where it hung. A finding without a stack (a harness abort on an unexpected
-# exception, a UBSan report: libhdf5 is not instrumented) is ours.
+# exception, a UBSan report: libhdf5 is not instrumented) is ours. A replay that times out with
+# whole stacks is made again with the fast unwinder (below).
 #   usage: tests/fuzz/triage.sh BINARY ARTIFACT
 set -u
 binary=$1
 artifact=$2
+# replay UNWIND: the harness on the artifact, its report and exit status.
+replay() {
+  report=$(ASAN_OPTIONS="detect_leaks=1:fast_unwind_on_malloc=$1:malloc_context_size=40:allocator_may_return_null=0" \
+           UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" \
+           timeout 90 "$binary" -timeout=20 -rss_limit_mb=2048 -malloc_limit_mb=2048 "$artifact" 2>&1)
+  status=$?
+}
 # Whole stacks (libhdf5 has no frame pointers).
-report=$(ASAN_OPTIONS="detect_leaks=1:fast_unwind_on_malloc=0:malloc_context_size=40:allocator_may_return_null=0" \
-         UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" \
-         timeout 90 "$binary" -timeout=20 -rss_limit_mb=2048 -malloc_limit_mb=2048 "$artifact" 2>&1)
-status=$?
+replay 0
+# Unwinding every malloc whole is slow: a file that makes libhdf5 allocate tens of millions of
+# blocks reaches the 20 s alarm before the RSS limit, and would read as a hang of ours. Such a
+# replay is made again with the fast unwinder, and that report is the one triaged.
+if printf '%s\n' "$report" | grep -q 'libFuzzer: timeout'; then
+  first_report=$report first_status=$status
+  replay 1
+  if printf '%s\n' "$report" | grep -q 'libFuzzer: timeout'; then report=$first_report status=$first_status; fi
+fi
 if [ "$status" -eq 0 ]; then echo "not reproduced"; exit 0; fi
 if [ "$status" -eq 124 ]; then echo "ours: hang (more than 90 s, no stack)"; exit 0; fi
 # libFuzzer's RSS limit: the report's stack is whichever malloc crossed the line, not the
